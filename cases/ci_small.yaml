@@ -1,0 +1,32 @@
+# Small dense sheared packing: both engines in CI.
+name: ci_small
+description: >
+  300 frictional discs, diameters uniform in [1, 3], compacted to P0 = 10 and sheared to a strain
+  of 2 at inertial number 1e-2 under constant sigma_yy. Cheap enough for CI on both engines.
+tier: ci
+engines: [reference, yade]
+packing:
+  kind: generated
+  n_particles: 300
+  diameter: {d_min: 1.0, d_max: 3.0}
+  seed: 2002
+material:
+  density: 1.0
+  thickness: 1.0
+  young: 1.0e4
+  poisson: 0.5
+  friction_coefficient: 0.5
+protocol:
+  pressure: 10.0
+  preparation:
+    strain_rate_max: 0.05
+    damping: 0.2
+  shear:
+    inertial_number: 1.0e-2
+    strain: 2.0
+    strain_rate_max: 0.02
+    damping: 0.0
+numerics:
+  dt_factor: 0.1
+  output:
+    frame_strain: 0.005

@@ -1,0 +1,464 @@
+"""Benchmark case schema (pydantic 2).
+
+A case file is data: it names a scene (a generated polydisperse packing or explicit bodies), the
+material, the protocol (preparation, compaction, shear), the numerics, the analysis settings and
+the checks. Every field documents its unit.
+
+Units. The harness is unit-agnostic; the shipped cases use the smallest diameter as length unit
+(``D_min = 1``), the solid density as mass unit (``rho = 1``) and a stiffness scale for force.
+Stresses are 2D (force per unit length), as in the paper and as YADE's ``getStress()*Lz``.
+Shear strains and "strain time" are dimensionless (``t * gdot``).
+
+Loading (line numbers, duplicated keys, tags) lives in :mod:`harness.caseio`; this module only
+says what a valid case is. Cross-field rules live in :func:`cross_field_problems`, each returning
+the field path it concerns so that the loader can point at the YAML line.
+"""
+from __future__ import annotations
+
+import math
+from typing import Annotated, Literal, Optional, Union
+
+from pydantic import BaseModel, ConfigDict, Field
+
+Tier = Literal["analytic", "ci", "demo", "validation", "paper"]
+EngineName = Literal["reference", "yade"]
+
+#: Scalar observables a case may check, engine against engine or against the paper.
+ObservableName = Literal[
+    "solid_fraction",
+    "coordination",
+    "coordination_nonrattler",
+    "flatness_short",
+    "flatness_long",
+    "spectral_exponent",
+    "diffusion_exponent",
+    "diffusion_exponent_single",
+    "friction_coefficient",
+]
+
+#: Closed-form quantities of two-body scenes (see harness.analytic).
+AnalyticQuantity = Literal[
+    "contact_duration",
+    "restitution_coefficient",
+    "sliding_force_ratio",
+    "sticking_tangential_displacement",
+    "final_spin",
+]
+
+PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+Fraction01 = Annotated[float, Field(ge=0, lt=1, allow_inf_nan=False)]
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True, validate_default=True)
+
+
+# --------------------------------------------------------------------------------------- packing
+class DiameterDistribution(_Model):
+    """Disc diameters, uniform in ``[d_min, d_max]`` (the paper: ``d_max = 3 d_min``)."""
+
+    distribution: Literal["uniform"] = Field(
+        "uniform", description="Diameters drawn uniformly in [d_min, d_max]. Equal bounds: monodisperse.")
+    d_min: PositiveFloat = Field(1.0, description="Smallest diameter [length].")
+    d_max: PositiveFloat = Field(3.0, description="Largest diameter [length], >= d_min.")
+
+    @property
+    def mean(self) -> float:
+        """Mean diameter [length] of the uniform distribution."""
+        return 0.5 * (self.d_min + self.d_max)
+
+    @property
+    def mean_area(self) -> float:
+        """Mean disc area ``<pi D^2/4>`` [length^2] of the uniform distribution."""
+        a, b = self.d_min, self.d_max
+        return math.pi / 4.0 * (a * a + a * b + b * b) / 3.0
+
+
+class GeneratedPacking(_Model):
+    """A seeded loose packing, compacted by the reference engine to ``protocol.pressure``."""
+
+    kind: Literal["generated"] = Field(description="Scene kind: 'generated' (random packing).")
+    n_particles: int = Field(ge=2, le=10_000_000, description="Number of discs N [-].")
+    diameter: DiameterDistribution = Field(default_factory=DiameterDistribution,
+                                           description="Diameter distribution [length].")
+    seed: int = Field(ge=0, lt=2**63, description="Seed of the random placement [-].")
+    loose_solid_fraction: float = Field(
+        0.5, gt=0, le=0.6,
+        description="Solid fraction of the random non-overlapping start [-] (random sequential "
+                    "addition; 0.6 is close to what it can reach).")
+    aspect_ratio: float = Field(
+        1.0, ge=0.9, le=2.0,
+        description="Cell height/width [-]. Above 0.866 YADE's flip rule only ever flips the "
+                    "second cell vector (yade_notes 6.5); 0.9 keeps a margin.")
+
+
+class Body(_Model):
+    """One disc of an explicit scene."""
+
+    radius: PositiveFloat = Field(description="Disc radius [length].")
+    position: tuple[float, float] = Field(description="Centre (x, y) [length], unwrapped.")
+    velocity: tuple[float, float] = Field((0.0, 0.0), description="Velocity [length/time].")
+    angular_velocity: float = Field(0.0, description="Spin about z [rad/time].")
+
+
+class ExplicitPacking(_Model):
+    """A few bodies placed by hand in a fixed rectangular periodic cell (analytic scenes)."""
+
+    kind: Literal["explicit"] = Field(description="Scene kind: 'explicit' (listed bodies).")
+    cell: tuple[PositiveFloat, PositiveFloat] = Field(description="Cell width and height [length].")
+    bodies: list[Body] = Field(min_length=1, max_length=10_000, description="The discs.")
+
+
+Packing = Annotated[Union[GeneratedPacking, ExplicitPacking], Field(discriminator="kind")]
+
+
+# -------------------------------------------------------------------------------------- material
+class Material(_Model):
+    """Linear spring-dashpot-free contact law of YADE's FrictPhys (yade_notes 4-5)."""
+
+    density: PositiveFloat = Field(description="Solid density rho [mass/length^3]; disc mass rho*pi*r^2*t.")
+    thickness: PositiveFloat = Field(1.0, description="Disc thickness t [length] (a mass scale only).")
+    young: PositiveFloat = Field(
+        description="YADE 'young' E [force/length^2]: normal stiffness kn = 2E r_i r_j/(r_i + r_j) "
+                    "[force/length].")
+    poisson: float = Field(
+        ge=0, le=1, allow_inf_nan=False,
+        description="YADE 'poisson' = ks/kn [-] (not a Poisson ratio).")
+    friction_coefficient: Optional[float] = Field(
+        None, ge=0, le=100, allow_inf_nan=False,
+        description="Coulomb coefficient mu = tan(phi) [-]; give this or friction_angle.")
+    friction_angle: Optional[float] = Field(
+        None, ge=0, lt=math.pi / 2, allow_inf_nan=False,
+        description="Friction angle phi [rad]; give this or friction_coefficient.")
+
+    @property
+    def friction_angle_rad(self) -> float:
+        """The friction angle [rad] both engines use; YADE takes tan() of it itself."""
+        if self.friction_angle is not None:
+            return float(self.friction_angle)
+        return math.atan(float(self.friction_coefficient or 0.0))
+
+    @property
+    def tan_friction(self) -> float:
+        """``tan(phi)`` [-], computed exactly as YADE does (libm tan of the angle)."""
+        return math.tan(self.friction_angle_rad)
+
+
+# -------------------------------------------------------------------------------------- protocol
+class Preparation(_Model):
+    """Isotropic compaction of the loose packing to ``protocol.pressure`` (reference engine only).
+
+    The result, with velocities zeroed and contact history dropped, is the initial-state file that
+    both engines start from.
+    """
+
+    strain_rate_max: PositiveFloat = Field(description="Largest cell strain rate of the servo [1/time].")
+    gain: PositiveFloat = Field(1.0, description="Servo gain g [-]: rate = max*clip(g*(P-P0)/P0, -1, 1).")
+    damping: Fraction01 = Field(0.2, description="Non-viscous (Cundall) damping during preparation [-].")
+    pressure_tolerance: float = Field(0.01, gt=0, lt=1, description="Stop when |P-P0|/P0 is below this [-].")
+    unbalanced_force: float = Field(
+        0.01, gt=0, lt=1,
+        description="...and when mean |net force| / mean contact force is below this [-].")
+    max_steps: int = Field(2_000_000, ge=1, description="Give up after this many steps [-].")
+
+
+class Compaction(_Model):
+    """A fixed number of isotropic servo steps run by both engines from the initial state."""
+
+    steps: int = Field(ge=1, le=100_000_000, description="Number of time steps [-].")
+    strain_rate_max: PositiveFloat = Field(description="Largest cell strain rate [1/time].")
+    gain: PositiveFloat = Field(1.0, description="Servo gain g [-].")
+    damping: Fraction01 = Field(0.0, description="Non-viscous damping [-].")
+
+
+class Shear(_Model):
+    """Simple shear ``L = [[0, gdot], [0, eps_dot]]`` with the sigma_yy servo (or fixed height)."""
+
+    inertial_number: Optional[float] = Field(
+        None, gt=0, le=1, allow_inf_nan=False,
+        description="I = gdot*D_mean*sqrt(rho*t/P0) [-]; give this or shear_rate.")
+    shear_rate: Optional[float] = Field(
+        None, gt=0, allow_inf_nan=False, description="gdot [1/time]; give this or inertial_number.")
+    strain: PositiveFloat = Field(description="Total shear strain gamma [-].")
+    volume: Literal["servo", "fixed"] = Field(
+        "servo", description="'servo': sigma_yy held at -P0 by the cell height; 'fixed': constant height.")
+    strain_rate_max: Optional[PositiveFloat] = Field(
+        None, description="Largest vertical strain rate of the servo [1/time] (servo only).")
+    gain: PositiveFloat = Field(1.0, description="Servo gain g [-].")
+    damping: Fraction01 = Field(0.0, description="Non-viscous damping during shear [-].")
+
+
+class Free(_Model):
+    """Bodies move in a fixed cell, no servo (analytic scenes)."""
+
+    duration: PositiveFloat = Field(description="Simulated time [time].")
+    damping: Fraction01 = Field(0.0, description="Non-viscous damping [-].")
+
+
+class Protocol(_Model):
+    """What happens to the scene, in order: preparation, compaction, shear; or free motion."""
+
+    pressure: Optional[PositiveFloat] = Field(
+        None, description="Confining pressure P0 [force/length] (2D) for the servos and I.")
+    preparation: Optional[Preparation] = Field(None, description="Compaction of the generated packing.")
+    compaction: Optional[Compaction] = Field(None, description="Isotropic servo phase in both engines.")
+    shear: Optional[Shear] = Field(None, description="Shear phase.")
+    free: Optional[Free] = Field(None, description="Free motion (explicit scenes).")
+
+
+# -------------------------------------------------------------------------------------- numerics
+class Output(_Model):
+    """Which frames the engines write to ``trajectory.h5``."""
+
+    frame_steps: Optional[int] = Field(None, ge=1, description="A frame every this many steps [-].")
+    frame_strain: Optional[PositiveFloat] = Field(
+        None, description="A frame every this much shear strain [-] (shear phase); give this or frame_steps.")
+    contacts_every: int = Field(1, ge=1, description="Contacts are stored in every k-th frame [-].")
+
+
+class Numerics(_Model):
+    """Time step and engine settings."""
+
+    dt_factor: float = Field(
+        gt=0, allow_inf_nan=False,
+        description="dt = dt_factor * sqrt(m_min/kn_max) [-]; must stay below the leapfrog bound "
+                    "(sqrt(2) normal mode; sqrt(2/(3*poisson)) with friction, rotation included).")
+    skin: float = Field(0.15, gt=0, le=1, description="Verlet skin [mean diameters].")
+    variant: Literal["exact", "fast"] = Field(
+        "exact", description="Reference engine arithmetic: 'exact' mirrors YADE (no fastmath), 'fast' allows fastmath.")
+    threads: int = Field(1, ge=1, le=256, description="numba threads of the reference engine [-].")
+    output: Output = Field(description="Frame output.")
+    checkpoint_every_s: PositiveFloat = Field(300.0, description="Wall time between checkpoints [s].")
+
+
+# -------------------------------------------------------------------------------------- analysis
+class Analysis(_Model):
+    """Settings of the observables (DESIGN 3). Strains are dimensionless, lengths in mean diameters."""
+
+    steady_state_strain: Optional[float] = Field(
+        None, ge=0, allow_inf_nan=False,
+        description="Shear strain from which the flow is steady [-]; None: detected from the stress.")
+    tau_min: Optional[PositiveFloat] = Field(
+        None, description="Smallest time window [strain]; None: one frame interval.")
+    tau_max: PositiveFloat = Field(1.0, description="Largest time window [strain].")
+    n_tau: int = Field(20, ge=2, le=200, description="Number of log-spaced windows [-].")
+    flatness_short_tau: Optional[PositiveFloat] = Field(
+        None, description="Window of the 'flatness_short' check [strain]; None: the smallest.")
+    flatness_long_tau: PositiveFloat = Field(0.2, description="Window of the 'flatness_long' check [strain].")
+    spectrum_grid: PositiveFloat = Field(0.5, description="Grid spacing of the velocity field [mean diameters].")
+    spectrum_k_min: Optional[PositiveFloat] = Field(None, description="Fit range start [1/D]; None: D/L.")
+    spectrum_k_max: PositiveFloat = Field(0.5, description="Fit range end [1/D].")
+    diffusion_tau_min: Optional[PositiveFloat] = Field(None, description="Fit range start [strain]; None: tau_min.")
+    diffusion_tau_max: Optional[PositiveFloat] = Field(None, description="Fit range end [strain]; None: tau_max.")
+    n_blocks: int = Field(8, ge=2, le=1000, description="Blocks over strain for standard errors [-].")
+
+
+# ---------------------------------------------------------------------------------------- checks
+class EngineCheck(_Model):
+    """Engine against engine: ``|a-b| <= k*sqrt(se_a^2 + se_b^2) + floor``."""
+
+    observable: ObservableName = Field(description="Observable name.")
+    k: float = Field(3.0, ge=0, allow_inf_nan=False, description="Multiple of the combined standard error [-].")
+    floor: float = Field(0.0, ge=0, allow_inf_nan=False, description="Absolute allowance [observable unit].")
+
+
+class PaperCheck(_Model):
+    """Engine against the paper: ``|a - paper| <= band``; the paper's value lives in harness.paper."""
+
+    observable: ObservableName = Field(description="Observable name (a key of harness.paper.PAPER_VALUES).")
+    band: PositiveFloat = Field(description="Half-width of the accepted band [observable unit].")
+    reason: str = Field(min_length=1, max_length=500, description="One line on why the band is this wide.")
+
+
+class AnalyticCheck(_Model):
+    """Engine against a closed form computed from the scene (harness.analytic)."""
+
+    quantity: AnalyticQuantity = Field(description="Closed-form quantity.")
+    tolerance: PositiveFloat = Field(description="Accepted relative error [-].")
+    source: str = Field(min_length=1, max_length=500, description="Where the closed form comes from.")
+
+
+class Checks(_Model):
+    """The verdicts a comparison produces."""
+
+    engines: list[EngineCheck] = Field(default_factory=list, description="Engine against engine.")
+    paper: list[PaperCheck] = Field(default_factory=list, description="Engine against the paper.")
+    analytic: list[AnalyticCheck] = Field(default_factory=list, description="Engine against closed form.")
+
+
+# ------------------------------------------------------------------------------------------ case
+class Case(_Model):
+    """One benchmark case (a YAML file in ``cases/``)."""
+
+    name: str = Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$",
+                      description="Case name; used in folder names.")
+    description: str = Field("", max_length=5000, description="Free text shown in reports (escaped).")
+    tier: Tier = Field(description="Cost tier: analytic | ci | demo | validation | paper.")
+    engines: list[EngineName] = Field(min_length=1, max_length=2, description="Engines that run this case.")
+    packing: Packing = Field(description="The scene.")
+    material: Material = Field(description="Material and contact law.")
+    protocol: Protocol = Field(description="Preparation, compaction, shear or free motion.")
+    numerics: Numerics = Field(description="Time step and output.")
+    analysis: Analysis = Field(default_factory=Analysis, description="Observable settings.")
+    checks: Checks = Field(default_factory=Checks, description="Checks of the comparison.")
+
+
+# ----------------------------------------------------------------------------- derived quantities
+def radius_bounds(case: Case) -> tuple[float, float]:
+    """Smallest and largest disc radius [length] the scene can hold."""
+    p = case.packing
+    if isinstance(p, GeneratedPacking):
+        return 0.5 * p.diameter.d_min, 0.5 * p.diameter.d_max
+    radii = [b.radius for b in p.bodies]
+    return min(radii), max(radii)
+
+
+def mean_diameter(case: Case) -> float:
+    """Mean disc diameter D [length] (the paper's length unit)."""
+    p = case.packing
+    if isinstance(p, GeneratedPacking):
+        return p.diameter.mean
+    return 2.0 * sum(b.radius for b in p.bodies) / len(p.bodies)
+
+
+def critical_time_step(case: Case) -> float:
+    """``sqrt(m_min/kn_max)`` [time]: lightest disc on the stiffest contact (kn_max = E r_max)."""
+    r_min, r_max = radius_bounds(case)
+    m = case.material
+    m_min = m.density * math.pi * r_min * r_min * m.thickness
+    return math.sqrt(m_min / (m.young * r_max))
+
+
+def dt_factor_bound(material: Material) -> float:
+    """Linear-stability bound of leapfrog on ``dt/sqrt(m_min/kn_max)`` [-].
+
+    Normal mode of two equal discs: omega^2 = 2 kn/m, so dt < 2/omega = sqrt(2) sqrt(m/kn).
+    With friction the tangential mode of two rolling discs (1/m_eff = 2/m + 2 r^2/I = 6/m)
+    has omega^2 = 6 ks/m = 6 poisson kn/m, giving sqrt(2/(3 poisson)).
+    """
+    stiffest = 2.0
+    if material.friction_angle_rad > 0.0:
+        stiffest = max(stiffest, 6.0 * material.poisson)
+    return 2.0 / math.sqrt(stiffest)
+
+
+def time_step(case: Case) -> float:
+    """The time step dt [time] both engines use."""
+    return case.numerics.dt_factor * critical_time_step(case)
+
+
+def shear_rate(case: Case) -> Optional[float]:
+    """Shear rate gdot [1/time] of the shear phase, from I or given directly."""
+    s = case.protocol.shear
+    if s is None:
+        return None
+    if s.shear_rate is not None:
+        return float(s.shear_rate)
+    m = case.material
+    p0 = case.protocol.pressure
+    assert s.inertial_number is not None and p0 is not None  # guaranteed by cross_field_problems
+    return s.inertial_number / mean_diameter(case) * math.sqrt(p0 / (m.density * m.thickness))
+
+
+def estimated_dense_cell(case: Case) -> tuple[float, float]:
+    """Cell width and height [length] once compacted (solid fraction 0.85, an upper bound)."""
+    p = case.packing
+    if isinstance(p, ExplicitPacking):
+        return p.cell
+    area = p.n_particles * p.diameter.mean_area / 0.85
+    width = math.sqrt(area / p.aspect_ratio)
+    return width, width * p.aspect_ratio
+
+
+def minimum_cell_size(case: Case) -> float:
+    """Smallest cell side [length] the engines accept for this case.
+
+    The reference engine needs every pair to have a unique image within the cutoff
+    ``2 r_max + skin``, i.e. a cell wider than twice that. YADE's collider throws when a body's
+    swept box spans more than half the cell (yade_notes 6.4): with the sheared-box enlargement at
+    |H_xy/H_xx| <= 1/2 (factor 1.125 on the half size) and its sweep (verletDist = skin/2 per
+    body), that is ``4 (1.125 r_max + skin/2)``.
+    """
+    r_min, r_max = radius_bounds(case)
+    skin = case.numerics.skin * mean_diameter(case)
+    need = 2.0 * (2.0 * r_max + skin)
+    if "yade" in case.engines:
+        need = max(need, 4.0 * (1.125 * r_max + 0.5 * skin))
+    return need
+
+
+def cross_field_problems(case: Case) -> list[tuple[tuple, str]]:
+    """Rules that involve several fields: a list of (field path, message); empty when valid."""
+    out: list[tuple[tuple, str]] = []
+    p, m, pr, nu = case.packing, case.material, case.protocol, case.numerics
+
+    if isinstance(p, GeneratedPacking) and p.diameter.d_max < p.diameter.d_min:
+        out.append((("packing", "diameter", "d_max"),
+                    f"must be >= d_min = {p.diameter.d_min:g} (found {p.diameter.d_max:g})"))
+    if (m.friction_coefficient is None) == (m.friction_angle is None):
+        out.append((("material",), "give exactly one of friction_coefficient and friction_angle"))
+
+    phases = [k for k in ("compaction", "shear", "free") if getattr(pr, k) is not None]
+    if not phases:
+        out.append((("protocol",), "give at least one of compaction, shear, free"))
+    if pr.free is not None and (pr.shear is not None or pr.compaction is not None):
+        out.append((("protocol", "free"), "free motion cannot be combined with compaction or shear"))
+    if isinstance(p, GeneratedPacking) and pr.preparation is None:
+        out.append((("protocol",), "a generated packing needs protocol.preparation (compaction to P0)"))
+    if isinstance(p, ExplicitPacking) and pr.preparation is not None:
+        out.append((("protocol", "preparation"), "an explicit scene is used as given; remove preparation"))
+    needs_p0 = pr.preparation is not None or pr.compaction is not None or (
+        pr.shear is not None and (pr.shear.volume == "servo" or pr.shear.inertial_number is not None))
+    if needs_p0 and pr.pressure is None:
+        out.append((("protocol",), "the servo and the inertial number need protocol.pressure (P0)"))
+    if pr.shear is not None:
+        s = pr.shear
+        if (s.inertial_number is None) == (s.shear_rate is None):
+            out.append((("protocol", "shear"), "give exactly one of inertial_number and shear_rate"))
+        if s.volume == "servo" and s.strain_rate_max is None:
+            out.append((("protocol", "shear"), "the sigma_yy servo needs strain_rate_max"))
+        if s.volume == "fixed" and s.strain_rate_max is not None:
+            out.append((("protocol", "shear", "strain_rate_max"), "not used with volume: fixed; remove it"))
+
+    bound = dt_factor_bound(m)
+    if nu.dt_factor >= bound:
+        out.append((("numerics", "dt_factor"),
+                    f"must be < {bound:.4f}, the leapfrog stability bound for poisson={m.poisson:g} "
+                    f"(found {nu.dt_factor:g}); typical values are 0.05-0.3"))
+
+    o = nu.output
+    if (o.frame_steps is None) == (o.frame_strain is None):
+        out.append((("numerics", "output"), "give exactly one of frame_steps and frame_strain"))
+    if o.frame_strain is not None and pr.shear is None:
+        out.append((("numerics", "output", "frame_strain"), "needs a shear phase; use frame_steps"))
+
+    width, height = estimated_dense_cell(case)
+    need = minimum_cell_size(case)
+    if min(width, height) < need:
+        if isinstance(p, GeneratedPacking):
+            scale = (need / min(width, height)) ** 2
+            n_need = int(math.ceil(p.n_particles * scale))
+            out.append((("packing", "n_particles"),
+                        f"N={p.n_particles} gives a compacted cell about {min(width, height):.3g} wide; "
+                        f"the engines need at least {need:.3g} (unique periodic images; YADE's collider): "
+                        f"use n_particles >= {n_need} or a smaller d_max"))
+        else:
+            out.append((("packing", "cell"),
+                        f"cell {min(width, height):.3g} is smaller than {need:.3g} "
+                        f"(twice the contact cutoff 2 r_max + skin, or YADE's collider limit)"))
+
+    a = case.analysis
+    if a.tau_min is not None and a.tau_min >= a.tau_max:
+        out.append((("analysis", "tau_min"), f"must be < tau_max = {a.tau_max:g} (found {a.tau_min:g})"))
+    if a.spectrum_k_min is not None and a.spectrum_k_min >= a.spectrum_k_max:
+        out.append((("analysis", "spectrum_k_min"),
+                    f"must be < spectrum_k_max = {a.spectrum_k_max:g} (found {a.spectrum_k_min:g})"))
+    if (a.diffusion_tau_min is not None and a.diffusion_tau_max is not None
+            and a.diffusion_tau_min >= a.diffusion_tau_max):
+        out.append((("analysis", "diffusion_tau_min"),
+                    f"must be < diffusion_tau_max = {a.diffusion_tau_max:g} (found {a.diffusion_tau_min:g})"))
+    if len(set(case.engines)) != len(case.engines):
+        out.append((("engines",), "an engine is listed twice"))
+    if case.checks.engines and len(set(case.engines)) < 2:
+        out.append((("checks", "engines"), "engine-against-engine checks need both engines in 'engines'"))
+    return out

@@ -1,0 +1,369 @@
+"""Trajectory format v1: ``trajectory.h5``, one format for both engines (DESIGN 4).
+
+Layout (H5MD 1.1 conventions; time-dependent elements are groups with ``step``, ``time`` and
+``value`` datasets, time-independent ones plain datasets)::
+
+    /h5md                         attrs version=[1,1]; author/, creator/ (name, version)
+    /particles/discs/
+        radius, mass, inertia     [N]                      length, mass, mass*length^2
+        position/                 value [F,N,2]            unwrapped centres (length)
+        velocity/                 value [F,N,2]            absolute velocities, L x included (length/time)
+        angular_velocity/         value [F,N]              spin about z, mean spin included (rad/time)
+        nonaffine_displacement/   value [F,N,2]  optional  sum over steps of dt*(v - L x) (length)
+        fluctuating_velocity/     value [F,N,2]  optional  one-step v - L x (length/time)
+        box/                      attrs dimension=2, boundary=[periodic, periodic]
+            edges/                value [F,2,2]            cell matrix H, columns = cell vectors (length)
+    /observables/
+        strain/                   value [F]                accumulated shear strain sum(gdot*dt) (-)
+        velocity_gradient/        value [F,2,2]            L in force at the frame (1/time)
+        stress/                   value [F,2,2]            2D stress, tension > 0 (force/length)
+        phase/                    value [F]                0 start, 1 compaction, 2 shear, 3 free
+    /connectivity/contacts/       CSR over contact frames (a subset of the frames, see step):
+        step, time                [C]
+        offsets                   [C+1]  contacts of frame c are rows offsets[c]:offsets[c+1]
+        pairs                     [M,2]  body ids i < j
+        image                     [M,2]  integer image c: branch d = x_j + H c - x_i
+        normal_force, shear_force [M,2]  force on body j (YADE convention), force units
+    /parameters                   attrs: format, format_version, engine, engine_version, case_hash,
+                                  dt, lz, extra (JSON); dataset case_text
+
+All frames share one ``step``/``time`` axis (the datasets are repeated per element, as H5MD
+allows). The file is written under ``trajectory.h5.partial`` and renamed when closed, so a reader
+never sees a half-written file; an interrupted writer can be reopened to continue (resume).
+"""
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterator, Optional, Union
+
+import h5py
+import numpy as np
+
+from harness.atomic import partial_path
+
+FORMAT = "granulence.trajectory"
+FORMAT_VERSION = 1
+
+PHASES = {"start": 0, "compaction": 1, "shear": 2, "free": 3}
+
+_FRAME_FIELDS_N2 = ("position", "velocity")
+_OPTIONAL_N2 = ("nonaffine_displacement", "fluctuating_velocity")
+
+
+class TrajectoryFormatError(Exception):
+    """A file that is not a trajectory of this format and version."""
+
+
+@dataclass
+class ContactFrame:
+    """Contacts of one frame (rows are contacts)."""
+
+    pairs: np.ndarray          # [M,2] int32, i < j
+    image: np.ndarray          # [M,2] int32
+    normal_force: np.ndarray   # [M,2] float64, on body j
+    shear_force: np.ndarray    # [M,2] float64, on body j
+
+    @property
+    def n(self) -> int:
+        return int(self.pairs.shape[0])
+
+    @staticmethod
+    def empty() -> "ContactFrame":
+        return ContactFrame(np.zeros((0, 2), np.int32), np.zeros((0, 2), np.int32),
+                            np.zeros((0, 2)), np.zeros((0, 2)))
+
+
+def _time_group(parent: h5py.Group, name: str, shape: tuple, dtype: Any) -> h5py.Group:
+    g = parent.create_group(name)
+    g.create_dataset("step", shape=(0,), maxshape=(None,), dtype=np.int64, chunks=(1024,))
+    g.create_dataset("time", shape=(0,), maxshape=(None,), dtype=np.float64, chunks=(1024,))
+    chunk = (1,) + shape if int(np.prod(shape)) >= 64 else (256,) + shape
+    g.create_dataset("value", shape=(0,) + shape, maxshape=(None,) + shape, dtype=dtype, chunks=chunk)
+    return g
+
+
+def _append(ds: h5py.Dataset, value: Any) -> None:
+    n = ds.shape[0]
+    ds.resize(n + 1, axis=0)
+    ds[n] = value
+
+
+def _append_rows(ds: h5py.Dataset, rows: np.ndarray) -> None:
+    n = ds.shape[0]
+    ds.resize(n + rows.shape[0], axis=0)
+    if rows.shape[0]:
+        ds[n:] = rows
+
+
+class TrajectoryWriter:
+    """Streams frames into ``path`` (under a ``.partial`` name until :meth:`close`).
+
+    ``resume_after_step``: reopen an interrupted partial file and drop every frame after that
+    step (the state of a checkpoint), so that a resumed run appends exactly what an uninterrupted
+    one would have written.
+    """
+
+    def __init__(self, path: Union[str, Path], *, n_particles: int, radius: np.ndarray,
+                 mass: np.ndarray, inertia: np.ndarray, case_text: str, case_hash: str,
+                 engine: str, engine_version: str, dt: float, lz: float = 0.0,
+                 extra: Optional[dict] = None, optional_fields: tuple[str, ...] = _OPTIONAL_N2,
+                 resume_after_step: Optional[int] = None):
+        self.path = Path(path)
+        self.tmp = partial_path(self.path)
+        self.n = int(n_particles)
+        self.optional_fields = tuple(optional_fields)
+        for name in self.optional_fields:
+            if name not in _OPTIONAL_N2:
+                raise ValueError(f"unknown optional trajectory field {name!r}")
+        if resume_after_step is not None and self.tmp.exists():
+            self.f = h5py.File(self.tmp, "r+")
+            self._check_own(self.f)
+            self._truncate(int(resume_after_step))
+            return
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.f = h5py.File(self.tmp, "w", libver="latest")
+        f = self.f
+        h5 = f.create_group("h5md")
+        h5.attrs["version"] = np.array([1, 1], dtype=np.int32)
+        h5.create_group("author").attrs["name"] = "granulence-harness"
+        cr = h5.create_group("creator")
+        cr.attrs["name"] = engine
+        cr.attrs["version"] = engine_version
+        discs = f.create_group("particles/discs")
+        discs.create_dataset("radius", data=np.asarray(radius, np.float64))
+        discs.create_dataset("mass", data=np.asarray(mass, np.float64))
+        discs.create_dataset("inertia", data=np.asarray(inertia, np.float64))
+        for name in _FRAME_FIELDS_N2 + self.optional_fields:
+            _time_group(discs, name, (self.n, 2), np.float64)
+        _time_group(discs, "angular_velocity", (self.n,), np.float64)
+        box = discs.create_group("box")
+        box.attrs["dimension"] = 2
+        box.attrs["boundary"] = np.array([b"periodic", b"periodic"])
+        _time_group(box, "edges", (2, 2), np.float64)
+        obs = f.create_group("observables")
+        _time_group(obs, "strain", (), np.float64)
+        _time_group(obs, "velocity_gradient", (2, 2), np.float64)
+        _time_group(obs, "stress", (2, 2), np.float64)
+        _time_group(obs, "phase", (), np.int8)
+        con = f.create_group("connectivity/contacts")
+        for name in ("step",):
+            con.create_dataset(name, shape=(0,), maxshape=(None,), dtype=np.int64, chunks=(1024,))
+        con.create_dataset("time", shape=(0,), maxshape=(None,), dtype=np.float64, chunks=(1024,))
+        con.create_dataset("offsets", data=np.zeros(1, np.int64), maxshape=(None,), chunks=(1024,))
+        con.create_dataset("pairs", shape=(0, 2), maxshape=(None, 2), dtype=np.int32, chunks=(8192, 2))
+        con.create_dataset("image", shape=(0, 2), maxshape=(None, 2), dtype=np.int32, chunks=(8192, 2))
+        for name in ("normal_force", "shear_force"):
+            con.create_dataset(name, shape=(0, 2), maxshape=(None, 2), dtype=np.float64, chunks=(8192, 2))
+        par = f.create_group("parameters")
+        par.attrs["format"] = FORMAT
+        par.attrs["format_version"] = FORMAT_VERSION
+        par.attrs["engine"] = engine
+        par.attrs["engine_version"] = engine_version
+        par.attrs["case_hash"] = case_hash
+        par.attrs["dt"] = float(dt)
+        par.attrs["lz"] = float(lz)
+        par.attrs["extra"] = json.dumps(extra or {}, sort_keys=True)
+        par.create_dataset("case_text", data=case_text, dtype=h5py.string_dtype("utf-8"))
+        f.flush()
+
+    # -- resume ----------------------------------------------------------------------------------
+    def _check_own(self, f: h5py.File) -> None:
+        _check_format(f, str(self.tmp))
+
+    def _truncate(self, last_step: int) -> None:
+        f = self.f
+        steps = f["particles/discs/position/step"][...]
+        keep = int(np.searchsorted(steps, last_step, side="right"))
+        for group in self._time_groups():
+            for name in ("step", "time", "value"):
+                group[name].resize(keep, axis=0)
+        con = f["connectivity/contacts"]
+        csteps = con["step"][...]
+        ckeep = int(np.searchsorted(csteps, last_step, side="right"))
+        offsets = con["offsets"][: ckeep + 1]
+        con["step"].resize(ckeep, axis=0)
+        con["time"].resize(ckeep, axis=0)
+        con["offsets"].resize(ckeep + 1, axis=0)
+        for name in ("pairs", "image", "normal_force", "shear_force"):
+            con[name].resize(int(offsets[-1]), axis=0)
+        f.flush()
+
+    def _time_groups(self) -> Iterator[h5py.Group]:
+        discs = self.f["particles/discs"]
+        for name in ("position", "velocity", "angular_velocity") + self.optional_fields:
+            yield discs[name]
+        yield discs["box/edges"]
+        for name in ("strain", "velocity_gradient", "stress", "phase"):
+            yield self.f["observables"][name]
+
+    # -- writing ---------------------------------------------------------------------------------
+    @property
+    def n_frames(self) -> int:
+        return int(self.f["particles/discs/position/step"].shape[0])
+
+    def write_frame(self, *, step: int, time: float, strain: float, phase: int,
+                    position: np.ndarray, velocity: np.ndarray, angular_velocity: np.ndarray,
+                    box: np.ndarray, velocity_gradient: np.ndarray, stress: np.ndarray,
+                    nonaffine_displacement: Optional[np.ndarray] = None,
+                    fluctuating_velocity: Optional[np.ndarray] = None,
+                    contacts: Optional[ContactFrame] = None) -> None:
+        """Append one frame; ``contacts`` adds a contact frame at the same step."""
+        discs = self.f["particles/discs"]
+        values = {"position": position, "velocity": velocity, "angular_velocity": angular_velocity,
+                  "nonaffine_displacement": nonaffine_displacement,
+                  "fluctuating_velocity": fluctuating_velocity}
+        for name in self.optional_fields:
+            if values[name] is None:
+                raise ValueError(f"this trajectory stores {name}; pass it with every frame")
+        groups = [(discs[k], values[k]) for k in ("position", "velocity", "angular_velocity")
+                  + self.optional_fields]
+        groups += [(discs["box/edges"], box)]
+        obs = self.f["observables"]
+        groups += [(obs["strain"], strain), (obs["velocity_gradient"], velocity_gradient),
+                   (obs["stress"], stress), (obs["phase"], phase)]
+        for g, v in groups:
+            _append(g["step"], step)
+            _append(g["time"], time)
+            _append(g["value"], v)
+        if contacts is not None:
+            con = self.f["connectivity/contacts"]
+            _append(con["step"], step)
+            _append(con["time"], time)
+            off = con["offsets"]
+            _append(off, int(off[off.shape[0] - 1]) + contacts.n)
+            _append_rows(con["pairs"], np.asarray(contacts.pairs, np.int32).reshape(-1, 2))
+            _append_rows(con["image"], np.asarray(contacts.image, np.int32).reshape(-1, 2))
+            _append_rows(con["normal_force"], np.asarray(contacts.normal_force, np.float64).reshape(-1, 2))
+            _append_rows(con["shear_force"], np.asarray(contacts.shear_force, np.float64).reshape(-1, 2))
+
+    def flush(self) -> None:
+        self.f.flush()
+
+    def set_attr(self, key: str, value: Any) -> None:
+        """Record run metadata (wall time, ...) in /parameters."""
+        self.f["parameters"].attrs[key] = value
+
+    def close(self) -> Path:
+        """Finish the file and move it to its final name; returns that name."""
+        self.f.close()
+        os.replace(self.tmp, self.path)
+        return self.path
+
+    def abandon(self) -> None:
+        """Close without publishing (the partial file stays for a resume)."""
+        try:
+            self.f.close()
+        except Exception:  # pragma: no cover - already closed
+            pass
+
+
+def _check_format(f: h5py.File, name: str) -> None:
+    par = f.get("parameters")
+    fmt = par.attrs.get("format") if par is not None else None
+    if fmt != FORMAT:
+        raise TrajectoryFormatError(f"{name}: not a {FORMAT} file (parameters/format = {fmt!r})")
+    ver = int(par.attrs.get("format_version", -1))
+    if ver != FORMAT_VERSION:
+        raise TrajectoryFormatError(
+            f"{name}: trajectory format version {ver}, this harness reads version {FORMAT_VERSION}; "
+            f"re-run the engine or convert the file")
+
+
+class Trajectory:
+    """Reader of ``trajectory.h5``. Per-frame particle arrays are read lazily, frame by frame."""
+
+    def __init__(self, path: Union[str, Path]):
+        self.path = Path(path)
+        try:
+            self.f = h5py.File(self.path, "r")
+        except OSError as exc:
+            raise TrajectoryFormatError(f"{self.path}: cannot open as HDF5 ({exc})") from None
+        try:
+            _check_format(self.f, str(self.path))
+        except Exception:
+            self.f.close()
+            raise
+        discs = self.f["particles/discs"]
+        par = self.f["parameters"]
+        self.radius: np.ndarray = discs["radius"][...]
+        self.mass: np.ndarray = discs["mass"][...]
+        self.inertia: np.ndarray = discs["inertia"][...]
+        self.step: np.ndarray = discs["position/step"][...]
+        self.time: np.ndarray = discs["position/time"][...]
+        self.box: np.ndarray = discs["box/edges/value"][...]
+        obs = self.f["observables"]
+        self.strain: np.ndarray = obs["strain/value"][...]
+        self.velocity_gradient: np.ndarray = obs["velocity_gradient/value"][...]
+        self.stress: np.ndarray = obs["stress/value"][...]
+        self.phase: np.ndarray = obs["phase/value"][...]
+        self.engine: str = str(par.attrs["engine"])
+        self.engine_version: str = str(par.attrs["engine_version"])
+        self.case_hash: str = str(par.attrs["case_hash"])
+        self.dt: float = float(par.attrs["dt"])
+        self.lz: float = float(par.attrs["lz"])
+        self.extra: dict = json.loads(par.attrs.get("extra", "{}"))
+        self.attrs: dict = {k: par.attrs[k] for k in par.attrs}
+        raw = par["case_text"][()]
+        self.case_text: str = raw.decode() if isinstance(raw, bytes) else str(raw)
+        con = self.f["connectivity/contacts"]
+        self.contact_step: np.ndarray = con["step"][...]
+        self.contact_time: np.ndarray = con["time"][...]
+        self._offsets: np.ndarray = con["offsets"][...]
+
+    # -- shape -----------------------------------------------------------------------------------
+    @property
+    def n_frames(self) -> int:
+        return int(self.step.shape[0])
+
+    @property
+    def n_particles(self) -> int:
+        return int(self.radius.shape[0])
+
+    def has(self, name: str) -> bool:
+        """Whether the optional per-frame field ``name`` is stored."""
+        return name in self.f["particles/discs"]
+
+    # -- frames ----------------------------------------------------------------------------------
+    def _frame(self, name: str, k: Union[int, slice]) -> np.ndarray:
+        return self.f["particles/discs"][name]["value"][k]
+
+    def position(self, k: Union[int, slice]) -> np.ndarray:
+        return self._frame("position", k)
+
+    def velocity(self, k: Union[int, slice]) -> np.ndarray:
+        return self._frame("velocity", k)
+
+    def angular_velocity(self, k: Union[int, slice]) -> np.ndarray:
+        return self._frame("angular_velocity", k)
+
+    def nonaffine_displacement(self, k: Union[int, slice]) -> Optional[np.ndarray]:
+        return self._frame("nonaffine_displacement", k) if self.has("nonaffine_displacement") else None
+
+    def fluctuating_velocity(self, k: Union[int, slice]) -> Optional[np.ndarray]:
+        return self._frame("fluctuating_velocity", k) if self.has("fluctuating_velocity") else None
+
+    def contacts(self, c: int) -> ContactFrame:
+        """Contacts of contact frame ``c`` (see ``contact_step`` for its step)."""
+        con = self.f["connectivity/contacts"]
+        a, b = int(self._offsets[c]), int(self._offsets[c + 1])
+        return ContactFrame(con["pairs"][a:b], con["image"][a:b], con["normal_force"][a:b],
+                            con["shear_force"][a:b])
+
+    def contacts_at_step(self, step: int) -> Optional[ContactFrame]:
+        """Contacts stored at ``step``, or None."""
+        idx = np.searchsorted(self.contact_step, step)
+        if idx < self.contact_step.shape[0] and self.contact_step[idx] == step:
+            return self.contacts(int(idx))
+        return None
+
+    def close(self) -> None:
+        self.f.close()
+
+    def __enter__(self) -> "Trajectory":
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
