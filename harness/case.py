@@ -376,14 +376,14 @@ def minimum_cell_size(case: Case) -> float:
     The reference engine needs every pair to have a unique image within the cutoff
     ``2 r_max + skin``, i.e. a cell wider than twice that. YADE's collider throws when a body's
     swept box spans more than half the cell (yade_notes 6.4): with the sheared-box enlargement at
-    |H_xy/H_xx| <= 1/2 (factor 1.125 on the half size) and its sweep (verletDist = skin/2 per
-    body), that is ``4 (1.125 r_max + skin/2)``.
+    |H_xy/H_xx| <= 1/2 (factor 1.125 on the half size) and its sweep (YADE's default verletDist,
+    half the smallest radius, see harness.run_plan), that is ``4 (1.125 r_max + r_min/2)``.
     """
     r_min, r_max = radius_bounds(case)
     skin = case.numerics.skin * mean_diameter(case)
     need = 2.0 * (2.0 * r_max + skin)
     if "yade" in case.engines:
-        need = max(need, 4.0 * (1.125 * r_max + 0.5 * skin))
+        need = max(need, 4.0 * (1.125 * r_max + 0.5 * r_min))
     return need
 
 

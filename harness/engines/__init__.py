@@ -1,0 +1,70 @@
+"""Engine adapters: run a case on one engine into ``DIR/<case>/<engine>/``.
+
+Each adapter takes the same :class:`harness.run_plan.RunPlan` and the same initial-state file and
+returns a :class:`RunInfo`; this module then writes ``summary.json`` from ``trajectory.h5`` alone
+(the observables never look at engine internals).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Optional
+
+from harness.caseio import LoadedCase
+
+
+class EngineError(Exception):
+    """An engine could not run or stopped abnormally; the message is one line for the user."""
+
+
+@dataclass
+class RunInfo:
+    """What an adapter reports besides the trajectory file."""
+
+    engine: str
+    engine_version: str
+    n_particles: int
+    steps: int
+    strain: float
+    wall_time_s: float          # whole run, start-up included
+    loop_time_s: float          # time inside the engine's step loop only
+    trajectory: Path
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def ns_per_particle_step(self) -> float:
+        return 1e9 * self.loop_time_s / max(1, self.n_particles * self.steps)
+
+
+def run_directory(out: Path, case_name: str, engine: str) -> Path:
+    return Path(out) / case_name / engine
+
+
+def run_engine(loaded: LoadedCase, engine: str, out: Path, *, resume: bool = False,
+               timeout_s: Optional[float] = None) -> dict:
+    """Run ``engine`` on the case; writes trajectory.h5, run.log and summary.json; returns the summary."""
+    from harness.engines.initial import ensure_initial_state
+    from harness.run_plan import make_plan
+    from harness.summary import build_summary, write_summary
+
+    if engine not in loaded.case.engines:
+        raise EngineError(f"case {loaded.case.name} does not list engine '{engine}' "
+                          f"(engines: {', '.join(loaded.case.engines)})")
+    plan = make_plan(loaded.case, loaded.hash)
+    case_dir = Path(out) / loaded.case.name
+    initial = ensure_initial_state(loaded, case_dir)
+    rdir = run_directory(out, loaded.case.name, engine)
+    rdir.mkdir(parents=True, exist_ok=True)
+    if engine == "reference":
+        from harness.engines.reference import run_reference
+
+        info = run_reference(loaded, plan, initial, rdir, resume=resume)
+    elif engine == "yade":
+        from harness.engines.yade import run_yade
+
+        info = run_yade(loaded, plan, initial, rdir, timeout_s=timeout_s)
+    else:
+        raise EngineError(f"unknown engine '{engine}' (reference, yade)")
+    summary = build_summary(info.trajectory, loaded, info)
+    write_summary(rdir / "summary.json", summary)
+    return summary

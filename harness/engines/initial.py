@@ -1,0 +1,100 @@
+"""The initial state both engines start from, made once per case by the reference engine.
+
+Stored as ``DIR/<case>/initial_state.npz`` beside a ``initial_state.json`` that records what it
+was made from (:func:`harness.run_plan.preparation_key`); a case whose packing, material or
+preparation changed gets a new one, any other change reuses it.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from harness.atomic import write_json_atomic
+from harness.case import ExplicitPacking, GeneratedPacking, radius_bounds, time_step
+from harness.caseio import LoadedCase
+from harness.run_plan import preparation_key
+
+
+def _key_hash(loaded: LoadedCase) -> str:
+    text = json.dumps(preparation_key(loaded.case), sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def engine_params_for(loaded: LoadedCase, *, variant: str = "exact", threads: int = 1):
+    """The reference engine's fixed parameters for this case (the same values as the plan)."""
+    from harness.run_plan import make_plan
+    from reference_engine.simulate import EngineParams
+
+    plan = make_plan(loaded.case, loaded.hash)
+    m = plan.material
+    return EngineParams(dt=plan.dt, young=m.young, poisson=m.poisson, friction_angle=m.friction_angle,
+                        lz=plan.lz, skin=plan.skin, variant=variant, threads=threads)
+
+
+def build_initial_state(loaded: LoadedCase, *, quiet: bool = False):
+    """Make the initial state of a case (explicit bodies, or a compacted random packing)."""
+    from reference_engine.prepare import CompactionSpec, PackingSpec, compact, loose_packing
+    from reference_engine.state import InitialState, disc_inertia, disc_mass
+
+    case = loaded.case
+    mat = case.material
+    p = case.packing
+    if isinstance(p, ExplicitPacking):
+        r = np.array([b.radius for b in p.bodies], dtype=np.float64)
+        mass = disc_mass(r, mat.density, mat.thickness)
+        return InitialState(radius=r, mass=mass, inertia=disc_inertia(mass, r),
+                            position=np.array([b.position for b in p.bodies], dtype=np.float64),
+                            velocity=np.array([b.velocity for b in p.bodies], dtype=np.float64),
+                            angular_velocity=np.array([b.angular_velocity for b in p.bodies], dtype=np.float64),
+                            cell=np.array([[p.cell[0], 0.0], [0.0, p.cell[1]]]),
+                            meta={"kind": "explicit"})
+    assert isinstance(p, GeneratedPacking)
+    prep = case.protocol.preparation
+    assert prep is not None and case.protocol.pressure is not None
+    loose = loose_packing(PackingSpec(n=p.n_particles, d_min=p.diameter.d_min, d_max=p.diameter.d_max,
+                                      seed=p.seed, loose_solid_fraction=p.loose_solid_fraction,
+                                      aspect_ratio=p.aspect_ratio, density=mat.density,
+                                      thickness=mat.thickness))
+    show = not quiet and os.environ.get("CI") != "true" and sys.stderr.isatty()
+
+    def progress(step: int, pressure: float, unbalanced: float) -> None:
+        if show and step % 10_000 == 0:
+            print(f"\r  preparing {case.name}: step {step}, P = {pressure:.4g}, "
+                  f"unbalanced = {unbalanced:.3g}   ", end="", file=sys.stderr, flush=True)
+
+    state = compact(loose, engine_params_for(loaded, threads=case.numerics.threads),
+                    CompactionSpec(pressure=float(case.protocol.pressure),
+                                   strain_rate_max=prep.strain_rate_max, gain=prep.gain,
+                                   damping=prep.damping, pressure_tolerance=prep.pressure_tolerance,
+                                   unbalanced_force=prep.unbalanced_force, max_steps=prep.max_steps),
+                    progress=progress)
+    if show:
+        print(file=sys.stderr)
+    state.meta["dt"] = time_step(case)
+    state.meta["radius_bounds"] = list(radius_bounds(case))
+    return state
+
+
+def ensure_initial_state(loaded: LoadedCase, case_dir: Path) -> Path:
+    """Path of the case's initial state, made if missing or stale."""
+    from reference_engine.state import save_initial_state
+
+    case_dir = Path(case_dir)
+    path = case_dir / "initial_state.npz"
+    key_path = case_dir / "initial_state.json"
+    key = _key_hash(loaded)
+    if path.exists() and key_path.exists():
+        try:
+            if json.loads(key_path.read_text()).get("key") == key:
+                return path
+        except (OSError, ValueError):
+            pass
+    state = build_initial_state(loaded)
+    save_initial_state(path, state)
+    write_json_atomic(key_path, {"key": key, "case": loaded.case.name, "meta": state.meta})
+    return path

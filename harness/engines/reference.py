@@ -1,0 +1,163 @@
+"""Reference-engine adapter: runs a :class:`RunPlan` in-process, frames into ``trajectory.h5``.
+
+Checkpoints are written at frame boundaries every ``plan.checkpoint_every_s`` seconds of wall
+time (``checkpoint.npz`` beside the partial trajectory); ``resume=True`` continues from the last
+one, and the resumed run is bitwise identical to an uninterrupted one (the checkpoint holds every
+array the step loop reads, the neighbour list included). On a blow-up the last good state is
+saved as ``last_good.npz`` and the run stops with one line saying where and why.
+"""
+from __future__ import annotations
+
+import os
+import sys
+import time
+from pathlib import Path
+from typing import Optional
+
+from harness.atomic import partial_path
+from harness.caseio import LoadedCase
+from harness.engines import EngineError, RunInfo
+from harness.run_plan import PhasePlan, RunPlan
+from harness.trajectory import PHASES, ContactFrame, TrajectoryWriter
+
+
+def engine_version(plan: RunPlan) -> str:
+    import reference_engine
+
+    return f"reference {reference_engine.__version__} ({plan.variant})"
+
+
+def _params(plan: RunPlan):
+    from reference_engine.simulate import EngineParams
+
+    m = plan.material
+    return EngineParams(dt=plan.dt, young=m.young, poisson=m.poisson, friction_angle=m.friction_angle,
+                        lz=plan.lz, skin=plan.skin, variant=plan.variant, threads=plan.threads)
+
+
+def run_phase_steps(sim, phase: PhasePlan, nsteps: int) -> None:
+    """Advance ``nsteps`` steps of ``phase`` (the mapping from a plan phase to an engine mode)."""
+    import numpy as np
+
+    from reference_engine.simulate import MODE_FIXED, MODE_ISO, MODE_SHEAR
+
+    if phase.kind == "compaction":
+        sim.run(nsteps, mode=MODE_ISO, damping=phase.damping, p0=phase.pressure, gain=phase.gain,
+                rate_max=phase.strain_rate_max)
+    elif phase.kind == "shear" and phase.volume == "servo":
+        sim.run(nsteps, mode=MODE_SHEAR, damping=phase.damping, p0=phase.pressure, gain=phase.gain,
+                rate_max=phase.strain_rate_max, shear_rate=phase.shear_rate)
+    elif phase.kind == "shear":
+        sim.run(nsteps, mode=MODE_FIXED, damping=phase.damping,
+                fixed_gradient=np.array([[0.0, phase.shear_rate], [0.0, 0.0]]))
+    else:
+        sim.run(nsteps, mode=MODE_FIXED, damping=phase.damping)
+
+
+def _phase_at(plan: RunPlan, step: int) -> PhasePlan:
+    """The phase that step number ``step`` (1-based count of steps done) belongs to."""
+    done = 0
+    for ph in plan.phases:
+        if step <= done + ph.steps:
+            return ph
+        done += ph.steps
+    raise ValueError(f"step {step} is past the end of the plan")
+
+
+def _contacts(sim) -> ContactFrame:
+    c = sim.contact_arrays()
+    return ContactFrame(c["pairs"], c["image"], c["normal_force"], c["shear_force"])
+
+
+def run_reference(loaded: LoadedCase, plan: RunPlan, initial_state: Path, run_dir: Path, *,
+                  resume: bool = False, on_frame=None) -> RunInfo:
+    """Run the plan; returns what the dispatcher needs to write the summary."""
+    from reference_engine.simulate import BlowUp, Simulation
+    from reference_engine.state import load_initial_state
+
+    t_start = time.perf_counter()
+    run_dir = Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    traj = run_dir / "trajectory.h5"
+    ckpt = run_dir / "checkpoint.npz"
+    log = open(run_dir / "run.log", "a" if resume else "w", encoding="utf-8")
+    schedule = plan.frame_steps()
+    version = engine_version(plan)
+    init = load_initial_state(initial_state)
+    writer_args = dict(n_particles=init.n, radius=init.radius, mass=init.mass, inertia=init.inertia,
+                       case_text=loaded.text, case_hash=loaded.hash, engine="reference",
+                       engine_version=version, dt=plan.dt, lz=plan.lz,
+                       extra={"skin": plan.skin, "variant": plan.variant, "threads": plan.threads})
+    next_frame = 0
+    sim = None
+    if resume and ckpt.exists() and partial_path(traj).exists():
+        sim, extra = Simulation.load_checkpoint(ckpt)
+        if extra.get("case_hash") != loaded.hash:
+            raise EngineError(f"{ckpt}: checkpoint of another version of case {loaded.case.name}; "
+                              "run without --resume")
+        next_frame = int(extra["frames_written"])
+        writer = TrajectoryWriter(traj, resume_after_step=sim.step, **writer_args)
+        print(f"resumed at step {sim.step} (frame {next_frame})", file=log, flush=True)
+    else:
+        for stale in (traj, partial_path(traj), ckpt):
+            if stale.exists():
+                stale.unlink()
+        sim = Simulation(init, _params(plan), track_nonaffine=True)
+        writer = TrajectoryWriter(traj, **writer_args)
+    print(f"reference engine {version}: {init.n} discs, {plan.total_steps} steps, dt = {plan.dt:.6g}",
+          file=log, flush=True)
+
+    show = os.environ.get("CI") != "true" and sys.stderr.isatty()
+    bar = None
+    if show:
+        from tqdm import tqdm
+
+        bar = tqdm(total=plan.total_steps, initial=sim.step, unit="step", unit_scale=True,
+                   desc=f"reference {loaded.case.name}", leave=False, file=sys.stderr)
+    last_ckpt = time.perf_counter()
+    try:
+        for step, frame_no, kind in schedule[next_frame:]:
+            if step > sim.step:
+                run_phase_steps(sim, _phase_at(plan, step), step - sim.step)
+            contacts = _contacts(sim) if frame_no % plan.contacts_every == 0 else None
+            writer.write_frame(step=sim.step, time=sim.time, strain=sim.strain, phase=PHASES[kind],
+                               contacts=contacts, **sim.frame())
+            if on_frame is not None:
+                on_frame(sim, frame_no)
+            if bar is not None:
+                bar.update(sim.step - bar.n)
+            if time.perf_counter() - last_ckpt > plan.checkpoint_every_s and frame_no + 1 < len(schedule):
+                writer.flush()
+                sim.save_checkpoint(ckpt, extra={"frames_written": frame_no + 1, "case_hash": loaded.hash})
+                last_ckpt = time.perf_counter()
+                print(f"checkpoint at step {sim.step} (frame {frame_no})", file=log, flush=True)
+    except BlowUp as exc:
+        writer.flush()
+        writer.abandon()
+        sim.save_checkpoint(run_dir / "last_good.npz", extra={"case_hash": loaded.hash})
+        print(f"error: {exc}", file=log, flush=True)
+        log.close()
+        raise EngineError(f"reference engine, case {loaded.case.name}: {exc}; last good state "
+                          f"(step {sim.step}) saved in {run_dir / 'last_good.npz'}") from None
+    except BaseException:
+        writer.flush()
+        writer.abandon()
+        log.close()
+        raise
+    finally:
+        if bar is not None:
+            bar.close()
+    writer.set_attr("wall_time_s", time.perf_counter() - t_start)
+    writer.set_attr("n_rebuilds", sim.n_rebuilds)
+    writer.set_attr("n_flips", sim.n_flips)
+    writer.close()
+    if ckpt.exists():
+        ckpt.unlink()
+    wall = time.perf_counter() - t_start
+    print(f"done: {sim.step} steps, strain {sim.strain:.6g}, {sim.n_rebuilds} list builds, "
+          f"{sim.n_flips} flips, loop {sim.wall_loop_s:.2f} s, wall {wall:.2f} s", file=log, flush=True)
+    log.close()
+    return RunInfo(engine="reference", engine_version=version, n_particles=init.n, steps=sim.step,
+                   strain=sim.strain, wall_time_s=wall, loop_time_s=sim.wall_loop_s, trajectory=traj,
+                   extra={"n_rebuilds": sim.n_rebuilds, "n_flips": sim.n_flips, "threads": plan.threads,
+                          "variant": plan.variant})

@@ -1,0 +1,244 @@
+"""The compiled step loop: many steps per call, Python only between chunks.
+
+One step is YADE's (yade_notes 12.1): cell prologue; neighbour-list upkeep; forces of every
+candidate pair; per-body force gather; stress and servo; dynamics-neutral flip; Newton.
+
+Variants are compile-time specialisations (``numba.literally``), never branches in the inner
+loop: ``frictional`` (tangential history and rotation), ``damped`` (Cundall damping), ``mode``
+(fixed L, isotropic servo, shear servo) and ``track_nonaffine``. The arithmetic flavour is a
+separate compiled function each: exact (as YADE: no fastmath, no FMA) or fast (fastmath), serial
+or threaded. They are one Python function compiled four ways (see :func:`_flavour`).
+
+The per-pair results are written per slot and gathered per body in a fixed order, so the serial
+and threaded paths give the same bits, and a run is bitwise reproducible.
+"""
+from __future__ import annotations
+
+import types
+
+import numba
+from numba import literally, njit, prange
+
+from reference_engine.contact import gather_body, pair_force
+from reference_engine.control import MODE_FIXED, next_velocity_gradient, stress_sum
+from reference_engine.integrate import newton_body
+from reference_engine.partition import (build_incidence, build_pairs, count_beyond,
+                                        displacement_threshold, transfer_history)
+from reference_engine.space import cell_prologue, flip_shift, perpendicular_widths
+
+# cell slots (cell[k] is a 2x2 matrix)
+C_H, C_F, C_L, C_HREF, C_STRESS, C_LFIX, C_HTMP, C_FTMP, C_HPREV, C_K, C_LNEW = range(11)
+N_CELL = 11
+# integer counters
+I_M, I_REBUILDS, I_FLIPS, I_STEPS, I_STATUS, I_STATUS_STEP, I_NEED, I_BAD = range(8)
+N_INT = 8
+# float parameters and scalars
+(F_DT, F_YOUNG, F_POISSON, F_TAN2, F_P0, F_GAIN, F_RATE, F_LAMBDA, F_SKIN, F_RMAX, F_LZ,
+ F_OVERLAP, F_TIME, F_STRAIN) = range(14)
+N_FLOAT = 14
+
+STATUS_OK, STATUS_CAPACITY, STATUS_OVERLAP, STATUS_NONFINITE, STATUS_HISTORY, STATUS_CELL = range(6)
+
+
+@njit(cache=True, inline="always")
+def _step_begin(pos, radius, cell, lst_i, lst_j, lst_c, act, nold, fs, knks,
+                alt_i, alt_j, alt_c, alt_act, alt_nold, alt_fs, alt_knks, inc_ptr, inc, xref, iv, fv):
+    """Prologue into temporaries, list upkeep, then commit. Returns a status (0: go on).
+
+    Nothing is modified when the list has to grow (STATUS_CAPACITY): the caller enlarges the
+    buffers and repeats the same step.
+    """
+    H = cell[C_H]
+    Htmp = cell[C_HTMP]
+    Ftmp = cell[C_FTMP]
+    for a in range(2):
+        for b in range(2):
+            Htmp[a, b] = H[a, b]
+            Ftmp[a, b] = cell[C_F][a, b]
+    cell_prologue(Htmp, Ftmp, cell[C_L], fv[F_DT], cell[C_HPREV], cell[C_K])
+    skin = fv[F_SKIN]
+    r_max = fv[F_RMAX]
+    rebuild = iv[I_M] < 0
+    if not rebuild:
+        thr, a00, a01, a10, a11 = displacement_threshold(Htmp, cell[C_HREF], skin, r_max)
+        rebuild = thr <= 0.0 or count_beyond(pos, xref, a00, a01, a10, a11, thr * thr) > 0
+    if rebuild:
+        w0, w1 = perpendicular_widths(Htmp)
+        if min(w0, w1) < 2.0 * (2.0 * r_max + skin):
+            return STATUS_CELL
+        m_new = build_pairs(pos, radius, Htmp, skin, r_max, alt_i, alt_j, alt_c)
+        if m_new > alt_i.shape[0]:
+            iv[I_NEED] = m_new
+            return STATUS_CAPACITY
+        m_old = iv[I_M] if iv[I_M] > 0 else 0
+        if transfer_history(m_old, lst_i, lst_j, lst_c, act, nold, fs, knks,
+                            m_new, alt_i, alt_j, alt_c, alt_act, alt_nold, alt_fs, alt_knks) < 0:
+            return STATUS_HISTORY
+        for s in range(m_new):
+            lst_i[s] = alt_i[s]
+            lst_j[s] = alt_j[s]
+            lst_c[s, 0] = alt_c[s, 0]
+            lst_c[s, 1] = alt_c[s, 1]
+            act[s] = alt_act[s]
+            nold[s, 0] = alt_nold[s, 0]
+            nold[s, 1] = alt_nold[s, 1]
+            fs[s, 0] = alt_fs[s, 0]
+            fs[s, 1] = alt_fs[s, 1]
+            knks[s, 0] = alt_knks[s, 0]
+            knks[s, 1] = alt_knks[s, 1]
+        iv[I_M] = m_new
+        build_incidence(pos.shape[0], m_new, lst_i, lst_j, inc_ptr, inc)
+        for k in range(pos.shape[0]):
+            xref[k, 0] = pos[k, 0]
+            xref[k, 1] = pos[k, 1]
+        for a in range(2):
+            for b in range(2):
+                cell[C_HREF][a, b] = Htmp[a, b]
+        iv[I_REBUILDS] += 1
+    for a in range(2):
+        for b in range(2):
+            H[a, b] = Htmp[a, b]
+            cell[C_F][a, b] = Ftmp[a, b]
+    return STATUS_OK
+
+
+@njit(cache=True, inline="always")
+def _step_control(pos, cell, lst_i, lst_j, lst_c, act, fs, out_fn, iv, fv, mode, want_stress):
+    """Stress, next L (servo or fixed), then the dynamics-neutral flip (yade_notes 6.5)."""
+    m = iv[I_M]
+    if mode != MODE_FIXED or want_stress:
+        stress_sum(m, lst_i, lst_j, lst_c, act, pos, cell[C_H], out_fn, fs, fv[F_LZ], cell[C_STRESS])
+    next_velocity_gradient(mode, cell[C_STRESS], fv[F_P0], fv[F_GAIN], fv[F_RATE], cell[C_LFIX],
+                           cell[C_LNEW])
+    H = cell[C_H]
+    k = flip_shift(H)
+    if k != 0:
+        # H <- H Phi with Phi = [[1, -k], [0, 1]]; images c <- Phi^-1 c; the list's reference too.
+        H[0, 1] = H[0, 0] * float(-k) + H[0, 1]
+        H[1, 1] = H[1, 0] * float(-k) + H[1, 1]
+        R = cell[C_HREF]
+        R[0, 1] = R[0, 0] * float(-k) + R[0, 1]
+        R[1, 1] = R[1, 0] * float(-k) + R[1, 1]
+        for s in range(m):
+            lst_c[s, 0] += k * lst_c[s, 1]
+        iv[I_FLIPS] += 1
+
+
+@njit(cache=True, inline="always")
+def _step_end(cell, iv, fv):
+    L = cell[C_L]
+    Ln = cell[C_LNEW]
+    for a in range(2):
+        for b in range(2):
+            L[a, b] = Ln[a, b]
+    fv[F_TIME] += fv[F_DT]
+    fv[F_STRAIN] += Ln[0, 1] * fv[F_DT]
+    iv[I_STEPS] += 1
+
+
+@njit(cache=True, inline="always")
+def _d_omega(cell):
+    """Mean-field spin kick -(dL_xy - dL_yx)/2 of YADE's dSpin."""
+    L = cell[C_L]
+    Ln = cell[C_LNEW]
+    return -(0.5 * ((Ln[0, 1] - L[0, 1]) - (Ln[1, 0] - L[1, 0])))
+
+
+def _advance(nsteps, pos, vel, omega, force, torque, mass, inertia, radius, nonaffine, vfluct,
+             cell, lst_i, lst_j, lst_c, act, nold, fs, knks, out_f, out_t, out_fn,
+             alt_i, alt_j, alt_c, alt_act, alt_nold, alt_fs, alt_knks, inc_ptr, inc, xref,
+             iv, fv, mode, frictional, damped, track_nonaffine):
+    """Run ``nsteps`` steps. Returns a STATUS_* code; iv[I_STATUS_STEP] is the failing step.
+
+    ``prange`` loops are element-independent (their only reductions are integer counts), so the
+    serial flavours, which compile them as plain loops, give the same bits as the threaded ones.
+    """
+    literally(mode)
+    literally(frictional)
+    literally(damped)
+    literally(track_nonaffine)
+    n = pos.shape[0]
+    for it in range(nsteps):
+        st = _step_begin(pos, radius, cell, lst_i, lst_j, lst_c, act, nold, fs, knks, alt_i, alt_j,
+                         alt_c, alt_act, alt_nold, alt_fs, alt_knks, inc_ptr, inc, xref, iv, fv)
+        if st != STATUS_OK:
+            iv[I_STATUS_STEP] = iv[I_STEPS]
+            return st
+        m = iv[I_M]
+        bad = 0
+        for s in prange(m):
+            bad += pair_force(s, lst_i, lst_j, lst_c, pos, vel, omega, radius, cell[C_H], cell[C_K],
+                              fv[F_DT], fv[F_YOUNG], fv[F_POISSON], fv[F_TAN2], act, nold, fs, knks,
+                              out_f, out_t, out_fn, fv[F_OVERLAP], frictional)
+        for k in prange(n):
+            gather_body(k, inc_ptr, inc, out_f, out_t, force, torque, frictional)
+        _step_control(pos, cell, lst_i, lst_j, lst_c, act, fs, out_fn, iv, fv, mode, it == nsteps - 1)
+        if bad > 0:
+            iv[I_STATUS_STEP] = iv[I_STEPS]
+            iv[I_BAD] = bad
+            return STATUS_OVERLAP
+        dom = _d_omega(cell)
+        nonfinite = 0
+        for k in prange(n):
+            nonfinite += newton_body(k, pos, vel, omega, force, torque, mass, inertia, cell[C_L],
+                                     cell[C_LNEW], dom, fv[F_DT], fv[F_LAMBDA], nonaffine, vfluct,
+                                     damped, frictional, track_nonaffine)
+        _step_end(cell, iv, fv)
+        if nonfinite > 0:
+            iv[I_STATUS_STEP] = iv[I_STEPS] - 1
+            iv[I_BAD] = nonfinite
+            return STATUS_NONFINITE
+    return STATUS_OK
+
+
+def _flavour(name: str, **flags):
+    """Compile ``_advance`` under its own name: numba's cache file is keyed by the qualified name
+    (not by the parallel/fastmath flags), so each flavour needs a distinct one."""
+    fn = types.FunctionType(_advance.__code__, _advance.__globals__, name, _advance.__defaults__)
+    fn.__qualname__ = name
+    fn.__doc__ = _advance.__doc__
+    return njit(cache=True, **flags)(fn)
+
+
+advance_exact = _flavour("advance_exact")
+advance_exact_threads = _flavour("advance_exact_threads", parallel=True)
+advance_fast = _flavour("advance_fast", fastmath=True)
+advance_fast_threads = _flavour("advance_fast_threads", parallel=True, fastmath=True)
+
+FLAVOURS = {
+    ("exact", False): advance_exact,
+    ("exact", True): advance_exact_threads,
+    ("fast", False): advance_fast,
+    ("fast", True): advance_fast_threads,
+}
+
+
+_ENTRIES: dict = {}
+
+
+def entry_point(variant: str, threaded: bool, arrays: tuple, mode: int, frictional: bool,
+                damped: bool, track_nonaffine: bool):
+    """The compiled specialisation for these flags, called directly.
+
+    Calling the dispatcher with plain Python flags would redo type inference on every call
+    (the literal specialisations do not match plain int/bool), costing ~1 s per call; the
+    entry point of ``compile`` (which reads numba's on-disk cache) costs nothing.
+    """
+    import numba as nb
+    from numba import types as nt
+
+    fn = FLAVOURS[(variant, threaded)]
+    key = (variant, threaded, tuple(nb.typeof(a) for a in arrays), mode, frictional, damped,
+           track_nonaffine)
+    ep = _ENTRIES.get(key)
+    if ep is None:
+        sig = key[2] + (nt.literal(int(mode)), nt.literal(bool(frictional)), nt.literal(bool(damped)),
+                        nt.literal(bool(track_nonaffine)))
+        ep = fn.compile(sig)
+        _ENTRIES[key] = ep
+    return ep
+
+
+def set_threads(threads: int) -> None:
+    """numba threads for the threaded flavours (OpenMP layer, see perf_notes)."""
+    numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
