@@ -85,12 +85,6 @@ def _time_group(parent: h5py.Group, name: str, shape: tuple, dtype: Any) -> h5py
     return g
 
 
-def _append(ds: h5py.Dataset, value: Any) -> None:
-    n = ds.shape[0]
-    ds.resize(n + 1, axis=0)
-    ds[n] = value
-
-
 def _append_rows(ds: h5py.Dataset, rows: np.ndarray) -> None:
     n = ds.shape[0]
     ds.resize(n + rows.shape[0], axis=0)
@@ -106,6 +100,11 @@ class TrajectoryWriter:
     one would have written.
     """
 
+    #: frames are buffered in memory and appended in blocks (one HDF5 resize per block, not per
+    #: frame: a per-frame append of a dozen datasets costs ~10 ms); a block holds at most this
+    #: many bytes of per-particle arrays.
+    BUFFER_BYTES = 32 * 2**20
+
     def __init__(self, path: Union[str, Path], *, n_particles: int, radius: np.ndarray,
                  mass: np.ndarray, inertia: np.ndarray, case_text: str, case_hash: str,
                  engine: str, engine_version: str, dt: float, lz: float = 0.0,
@@ -115,6 +114,10 @@ class TrajectoryWriter:
         self.tmp = partial_path(self.path)
         self.n = int(n_particles)
         self.optional_fields = tuple(optional_fields)
+        self._frames: list[dict] = []
+        self._contact_frames: list[tuple[int, float, ContactFrame]] = []
+        frame_bytes = 8 * self.n * (5 + 2 * len(self.optional_fields)) + 256
+        self._block = max(1, min(1024, self.BUFFER_BYTES // frame_bytes))
         for name in self.optional_fields:
             if name not in _OPTIONAL_N2:
                 raise ValueError(f"unknown optional trajectory field {name!r}")
@@ -202,7 +205,7 @@ class TrajectoryWriter:
     # -- writing ---------------------------------------------------------------------------------
     @property
     def n_frames(self) -> int:
-        return int(self.f["particles/discs/position/step"].shape[0])
+        return int(self.f["particles/discs/position/step"].shape[0]) + len(self._frames)
 
     def write_frame(self, *, step: int, time: float, strain: float, phase: int,
                     position: np.ndarray, velocity: np.ndarray, angular_velocity: np.ndarray,
@@ -211,35 +214,56 @@ class TrajectoryWriter:
                     fluctuating_velocity: Optional[np.ndarray] = None,
                     contacts: Optional[ContactFrame] = None) -> None:
         """Append one frame; ``contacts`` adds a contact frame at the same step."""
-        discs = self.f["particles/discs"]
         values = {"position": position, "velocity": velocity, "angular_velocity": angular_velocity,
                   "nonaffine_displacement": nonaffine_displacement,
                   "fluctuating_velocity": fluctuating_velocity}
         for name in self.optional_fields:
             if values[name] is None:
                 raise ValueError(f"this trajectory stores {name}; pass it with every frame")
-        groups = [(discs[k], values[k]) for k in ("position", "velocity", "angular_velocity")
-                  + self.optional_fields]
-        groups += [(discs["box/edges"], box)]
-        obs = self.f["observables"]
-        groups += [(obs["strain"], strain), (obs["velocity_gradient"], velocity_gradient),
-                   (obs["stress"], stress), (obs["phase"], phase)]
-        for g, v in groups:
-            _append(g["step"], step)
-            _append(g["time"], time)
-            _append(g["value"], v)
+        frame = {k: np.array(values[k], dtype=np.float64)
+                 for k in ("position", "velocity", "angular_velocity") + self.optional_fields}
+        frame.update(step=int(step), time=float(time), strain=float(strain), phase=int(phase),
+                     box=np.array(box, np.float64), velocity_gradient=np.array(velocity_gradient, np.float64),
+                     stress=np.array(stress, np.float64))
+        self._frames.append(frame)
         if contacts is not None:
+            self._contact_frames.append((int(step), float(time), ContactFrame(
+                np.asarray(contacts.pairs, np.int32).reshape(-1, 2),
+                np.asarray(contacts.image, np.int32).reshape(-1, 2),
+                np.asarray(contacts.normal_force, np.float64).reshape(-1, 2),
+                np.asarray(contacts.shear_force, np.float64).reshape(-1, 2))))
+        if len(self._frames) >= self._block:
+            self._write_block()
+
+    def _write_block(self) -> None:
+        frames, self._frames = self._frames, []
+        if frames:
+            steps = np.array([fr["step"] for fr in frames], np.int64)
+            times = np.array([fr["time"] for fr in frames], np.float64)
+            discs = self.f["particles/discs"]
+            obs = self.f["observables"]
+            targets = [(discs[k], k) for k in ("position", "velocity", "angular_velocity") + self.optional_fields]
+            targets += [(discs["box/edges"], "box"), (obs["strain"], "strain"),
+                        (obs["velocity_gradient"], "velocity_gradient"), (obs["stress"], "stress"),
+                        (obs["phase"], "phase")]
+            for g, key in targets:
+                _append_rows(g["step"], steps)
+                _append_rows(g["time"], times)
+                _append_rows(g["value"], np.array([fr[key] for fr in frames]))
+        cframes, self._contact_frames = self._contact_frames, []
+        if cframes:
             con = self.f["connectivity/contacts"]
-            _append(con["step"], step)
-            _append(con["time"], time)
+            _append_rows(con["step"], np.array([c[0] for c in cframes], np.int64))
+            _append_rows(con["time"], np.array([c[1] for c in cframes], np.float64))
             off = con["offsets"]
-            _append(off, int(off[off.shape[0] - 1]) + contacts.n)
-            _append_rows(con["pairs"], np.asarray(contacts.pairs, np.int32).reshape(-1, 2))
-            _append_rows(con["image"], np.asarray(contacts.image, np.int32).reshape(-1, 2))
-            _append_rows(con["normal_force"], np.asarray(contacts.normal_force, np.float64).reshape(-1, 2))
-            _append_rows(con["shear_force"], np.asarray(contacts.shear_force, np.float64).reshape(-1, 2))
+            last = int(off[off.shape[0] - 1])
+            _append_rows(off, last + np.cumsum([c[2].n for c in cframes]).astype(np.int64))
+            for name in ("pairs", "image", "normal_force", "shear_force"):
+                _append_rows(con[name], np.concatenate([getattr(c[2], name) for c in cframes]))
 
     def flush(self) -> None:
+        """Write the buffered frames and flush the file (before a checkpoint)."""
+        self._write_block()
         self.f.flush()
 
     def set_attr(self, key: str, value: Any) -> None:
@@ -248,12 +272,14 @@ class TrajectoryWriter:
 
     def close(self) -> Path:
         """Finish the file and move it to its final name; returns that name."""
+        self._write_block()
         self.f.close()
         os.replace(self.tmp, self.path)
         return self.path
 
     def abandon(self) -> None:
-        """Close without publishing (the partial file stays for a resume)."""
+        """Close without publishing (the partial file stays for a resume; unflushed frames are lost)."""
+        self._frames, self._contact_frames = [], []
         try:
             self.f.close()
         except Exception:  # pragma: no cover - already closed

@@ -116,9 +116,14 @@ def test_resume_truncates_to_checkpoint(tmp_path):
     path = tmp_path / "t.h5"
     frames = [_frame(rng, 5, 10 * k) for k in range(6)]
     w = _writer(path, 5)
-    for fr in frames[:4]:
+    for fr in frames[:2]:
         w.write_frame(**fr)
-    w.abandon()  # interrupted after step 30; the checkpoint was at step 10
+    w.flush()  # the checkpoint at step 10 flushes the frames so far
+    for fr in frames[2:4]:
+        w.write_frame(**fr)
+    w.flush()  # a later block reached the file ...
+    w.write_frame(**frames[4])
+    w.abandon()  # ... and the run was interrupted after step 40
     w = _writer(path, 5, resume_after_step=10)
     assert w.n_frames == 2
     for fr in frames[2:]:

@@ -1,0 +1,47 @@
+"""Engine-agnostic observables of a sheared packing, from ``trajectory.h5`` alone (DESIGN 3).
+
+Both engines pass through exactly this analysis. Lengths are in mean diameters ``D``, times in
+shear strain; only steady-state frames (``phase == 2`` and ``strain >=`` the steady-state start)
+are analysed. Each analysis is configured at construction, ``compute(traj)`` returns it, results
+are properties that raise :class:`NotComputedError` before ``compute``, ``plot(ax)`` draws it::
+
+    from harness.trajectory import Trajectory
+    from harness.observables import SteadyState, NonAffineDisplacement, TracerVelocities
+
+    with Trajectory("trajectory.h5") as traj:
+        steady = SteadyState(steady_state_strain=0.5).compute(traj)
+        ds = NonAffineDisplacement(steady=steady).compute(traj)
+        tv = TracerVelocities(tau_max=1.0, n_tau=20, nonaffine=ds).compute(traj)
+        print(tv.tau, tv.flatness["y"])
+
+=================================  ==========================================================
+:class:`SteadyState`               steady-state frames (case value or MSER-5 detection)
+:class:`PackingStructure`          solid fraction, Z, Z_m (rattlers removed), P(n)
+:class:`StressRatio`               sigma_xy/(-sigma_yy)
+:class:`NonAffineDisplacement`     ds_i(t) (stored per-step sum, or from frames through flips)
+:class:`TracerVelocities`          v(t, t+tau) pdfs and flatness F(tau)
+:class:`VelocitySpectrum`          E(k) along/across the flow and beta
+:class:`PairDispersion`            lambda(tau) of pairs in contact, alpha
+:class:`SingleParticleDispersion`  lambda(tau) of single particles, alpha
+=================================  ==========================================================
+
+:func:`reconstruction_error` measures the frame reconstruction of ``ds`` against the stored
+per-step sum (command line: ``python -m harness.observables reconstruction-error TRAJ``);
+:func:`unflip_cells` restores continuous cells. Errors: :mod:`harness.stats`. Synthetic
+trajectories with known answers: :mod:`harness.observables.synthetic`.
+"""
+from harness.observables._base import NotComputedError
+from harness.observables.diffusion import PairDispersion, SingleParticleDispersion
+from harness.observables.frames import SteadyState, mean_diameter, unflip_cells
+from harness.observables.nonaffine import (NonAffineDisplacement, affine_maps, frame_increments,
+                                           reconstruction_error)
+from harness.observables.spectrum import VelocitySpectrum, grid_field, line_spectra
+from harness.observables.structure import PackingStructure, StressRatio, remove_rattlers
+from harness.observables.tracers import TracerVelocities
+
+__all__ = [
+    "NotComputedError", "SteadyState", "PackingStructure", "StressRatio", "NonAffineDisplacement",
+    "TracerVelocities", "VelocitySpectrum", "PairDispersion", "SingleParticleDispersion",
+    "reconstruction_error", "unflip_cells", "mean_diameter", "affine_maps", "frame_increments",
+    "grid_field", "line_spectra", "remove_rattlers",
+]

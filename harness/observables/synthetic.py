@@ -1,0 +1,100 @@
+"""Synthetic trajectories with known answers, written through the real ``TrajectoryWriter``.
+
+Used by the tests and the benchmark. The cell follows simple shear with an optional
+vertical strain rate (``L = [[0, gdot], [0, eps]]``, ``gdot = 1`` so that time is strain):
+``H_k = [[l0, b0 + c0 * integral], [0, c_k]]`` exactly, and it is stored *flipped* the way the
+engines store it (``H01`` brought back into ``(-H00/2, H00/2]``). Positions are unwrapped and
+move as ``x_{k+1} = A_k x_k + inc_k`` with ``A_k = H_{k+1} H_k^{-1}`` (unflipped cells), so the
+frame reconstruction of the non-affine displacement returns ``inc_k`` exactly; the optional
+stored ``nonaffine_displacement`` is ``sum inc``.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Callable, Optional, Union
+
+import numpy as np
+
+from harness.trajectory import ContactFrame, TrajectoryWriter
+
+
+def sheared_cells(l0: float, h0: float, strains: np.ndarray, tilt0: float = 0.0,
+                  eps_per_strain: float = 0.0) -> np.ndarray:
+    """Unflipped cells ``[F,2,2]`` at the given strains (gdot = 1, eps = eps_per_strain)."""
+    strains = np.asarray(strains, dtype=np.float64)
+    g = strains - strains[0]
+    if eps_per_strain == 0.0:
+        c = np.full_like(g, h0)
+        b = tilt0 * l0 + h0 * g
+    else:
+        c = h0 * np.exp(eps_per_strain * g)
+        b = tilt0 * l0 + h0 * (np.exp(eps_per_strain * g) - 1.0) / eps_per_strain
+    cells = np.zeros((strains.size, 2, 2))
+    cells[:, 0, 0] = l0
+    cells[:, 0, 1] = b
+    cells[:, 1, 1] = c
+    return cells
+
+
+def flip(cell: np.ndarray) -> np.ndarray:
+    """The engines' representation: column 1 shifted by whole column 0 into |H01/H00| <= 1/2."""
+    out = cell.copy()
+    m = np.round(cell[0, 1] / cell[0, 0])
+    out[:, 1] -= m * cell[:, 0]
+    return out
+
+
+def write_synthetic(path: Union[str, Path], *, radius: np.ndarray, s0: np.ndarray,
+                    l0: float, h0: float, n_frames: int, interval: float,
+                    increments: Optional[Callable[[int], np.ndarray]] = None,
+                    fluctuation: Optional[Callable[[int, np.ndarray, np.ndarray], np.ndarray]] = None,
+                    contacts: Optional[Callable[[int, np.ndarray, np.ndarray], Optional[ContactFrame]]] = None,
+                    stress: Optional[Callable[[int], np.ndarray]] = None,
+                    phase: Optional[Callable[[int], int]] = None,
+                    tilt0: float = 0.0, eps_per_strain: float = 0.0, strain0: float = 0.0,
+                    store_optional: bool = False, steps_per_frame: int = 10,
+                    engine: str = "synthetic") -> Path:
+    """Write a synthetic trajectory; returns its path.
+
+    ``increments(k)``: non-affine displacement [N,2] (length) added over interval k -> k+1.
+    ``fluctuation(k, x, cell)``: the one-step fluctuating velocity [N,2] at frame k (velocity is
+    ``L x`` plus it). ``contacts(k, x, cell)``: a ContactFrame or None. ``stress(k)``: [2,2].
+    ``phase(k)``: phase number (default 2, shear).
+    """
+    radius = np.asarray(radius, dtype=np.float64)
+    n = radius.size
+    strains = strain0 + interval * np.arange(n_frames)
+    cells = sheared_cells(l0, h0, strains, tilt0, eps_per_strain)
+    L = np.array([[0.0, 1.0], [0.0, eps_per_strain]])
+    dt = interval / steps_per_frame
+    opt = ("nonaffine_displacement", "fluctuating_velocity") if store_optional else ()
+    w = TrajectoryWriter(path, n_particles=n, radius=radius, mass=np.pi * radius ** 2,
+                         inertia=0.5 * np.pi * radius ** 4, case_text="name: synthetic\n",
+                         case_hash="0" * 64, engine=engine, engine_version="0",
+                         dt=dt, lz=1.0, optional_fields=opt)
+    x = np.asarray(s0, dtype=np.float64) @ cells[0].T
+    nad = np.zeros((n, 2))
+    for k in range(n_frames):
+        fl = fluctuation(k, x, cells[k]) if fluctuation is not None else np.zeros((n, 2))
+        st = stress(k) if stress is not None else np.array([[-1.0, 0.3], [0.3, -1.0]])
+        cf = contacts(k, x, cells[k]) if contacts is not None else None
+        kw = {}
+        if store_optional:
+            kw = {"nonaffine_displacement": nad, "fluctuating_velocity": fl}
+        w.write_frame(step=k * steps_per_frame, time=float(strains[k] - strain0),
+                      strain=float(strains[k]), phase=int(phase(k)) if phase is not None else 2,
+                      position=x, velocity=x @ L.T + fl, angular_velocity=np.zeros(n),
+                      box=flip(cells[k]), velocity_gradient=L, stress=st, contacts=cf, **kw)
+        if k + 1 < n_frames:
+            inc = increments(k) if increments is not None else np.zeros((n, 2))
+            amap = cells[k + 1] @ np.linalg.inv(cells[k])
+            x = x @ amap.T + inc
+            nad = nad + inc
+    return w.close()
+
+
+def contacts_from_pairs(pairs: np.ndarray) -> ContactFrame:
+    """A ContactFrame with the given pairs (i < j), zero images and forces."""
+    p = np.sort(np.asarray(pairs, dtype=np.int32).reshape(-1, 2), axis=1)
+    m = p.shape[0]
+    return ContactFrame(p, np.zeros((m, 2), np.int32), np.zeros((m, 2)), np.zeros((m, 2)))
