@@ -1,7 +1,8 @@
 """Contact law of one candidate pair: YADE's Ig2_Sphere_Sphere_ScGeom + Ip2_FrictMat_FrictMat_FrictPhys
 + Law2_ScGeom_FrictPhys_CundallStrack in 2D (yade_notes 3-5, 12.1).
 
-A slot of the neighbour list is a candidate pair (i < j, image c). Its history: ``active`` (a
+These are plain Python functions; :mod:`reference_engine.kernels` compiles each in the flavours
+it needs (serial or threaded, exact or fastmath). A slot of the neighbour list is a candidate pair (i < j, image c). Its history: ``active`` (a
 real contact exists), the previous unit normal, the shear force (on j), and kn, ks fixed when the
 contact was created. Per step the kernel writes the slot's force on i (``-Fn - Fs``), the torques
 on i and j, and the normal force on j (for the stress and the output).
@@ -14,142 +15,150 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from numba import prange
 
 
-@njit(cache=True, inline="always")
-def zero_slot(s, out_f, out_t, out_fn):
-    out_f[s, 0] = 0.0
-    out_f[s, 1] = 0.0
-    out_t[s, 0] = 0.0
-    out_t[s, 1] = 0.0
-    out_fn[s, 0] = 0.0
-    out_fn[s, 1] = 0.0
+def pair_forces(m, pi, pj, cimg, pos, vel, omega, radius, h00, h01, h10, h11, k00, k01, k10, k11,
+                dt, young, poisson, tan2, active, nold, fs, knks, out_f, out_t, out_fn, overlap_limit,
+                force, torque, frictional, accumulate):
+    """Every slot of the list; returns how many overlaps exceed ``overlap_limit`` x the smaller
+    radius (blow-up).
 
+    ``accumulate`` (serial flavours only) adds each slot's force and torques to its bodies
+    directly; otherwise they are stored per slot for :func:`gather_forces`. Both sum a body's
+    contributions in ascending slot order from zero, so they give the same bits.
 
-@njit(cache=True, inline="always")
-def pair_force(s, pi, pj, cimg, pos, vel, omega, radius, H, K, dt, young, poisson, tan2,
-               active, nold, fs, knks, out_f, out_t, out_fn, overlap_limit, frictional):
-    """One slot; returns 1 when the overlap exceeds ``overlap_limit`` x the smaller radius (blow-up)."""
-    i = pi[s]
-    j = pj[s]
-    cx = float(cimg[s, 0])
-    cy = float(cimg[s, 1])
-    # Ig2: d = (x_j + H c) - x_i
-    shx = H[0, 0] * cx + H[0, 1] * cy
-    shy = H[1, 0] * cx + H[1, 1] * cy
-    dx = (pos[j, 0] + shx) - pos[i, 0]
-    dy = (pos[j, 1] + shy) - pos[i, 1]
-    ri = radius[i]
-    rj = radius[j]
-    rsum = ri + rj
-    d2 = dx * dx + dy * dy
-    is_new = active[s] == 0
-    if is_new and rsum * rsum - d2 < 0.0:
-        zero_slot(s, out_f, out_t, out_fn)
-        return 0
-    dist = math.sqrt(d2)
-    nx = dx / dist
-    ny = dy / dist
-    u = rsum - dist
-    if u < 0.0:  # Law2: contact opened, its history is lost (no force this step)
-        active[s] = 0
-        fs[s, 0] = 0.0
-        fs[s, 1] = 0.0
-        zero_slot(s, out_f, out_t, out_fn)
-        return 0
-    if is_new:
-        # Ip2: kn = 2 kna knb/(kna + knb), ks likewise from ks_a = kn_a * poisson
-        kna = young * ri
-        knb = young * rj
-        knks[s, 0] = 2.0 * kna * knb / (kna + knb)
-        if frictional:
+    The body is written out in the loop: calling a per-slot function with array arguments
+    leaves NRT reference counting inside the loop (~100 ns per slot). Slots that are not in
+    contact leave early (in a dense packing about half of them); a branch-free version that
+    computes everything for every slot measured slower here, since the loop does not vectorise.
+    """
+    nbad = 0
+    if accumulate:
+        for k in range(force.shape[0]):
+            force[k, 0] = 0.0
+            force[k, 1] = 0.0
+            torque[k] = 0.0
+    for s in prange(m):
+        i = pi[s]
+        j = pj[s]
+        cx = float(cimg[s, 0])
+        cy = float(cimg[s, 1])
+        # Ig2: d = (x_j + H c) - x_i
+        dx = (pos[j, 0] + (h00 * cx + h01 * cy)) - pos[i, 0]
+        dy = (pos[j, 1] + (h10 * cx + h11 * cy)) - pos[i, 1]
+        ri = radius[i]
+        rj = radius[j]
+        rsum = ri + rj
+        d2 = dx * dx + dy * dy
+        is_new = active[s] == 0
+        dist = math.sqrt(d2)
+        u = rsum - dist
+        # a new pair becomes a contact when (r_i+r_j)^2 - |d|^2 >= 0; any contact ends when u < 0
+        # (Law2 then erases it: its history is lost and it exerts no force this step)
+        if (is_new and rsum * rsum - d2 < 0.0) or u < 0.0:
+            active[s] = 0
+            fs[s, 0] = 0.0
+            fs[s, 1] = 0.0
+            out_f[s, 0] = 0.0
+            out_f[s, 1] = 0.0
+            out_t[s, 0] = 0.0
+            out_t[s, 1] = 0.0
+            out_fn[s, 0] = 0.0
+            out_fn[s, 1] = 0.0
+            continue
+        nx = dx / dist
+        ny = dy / dist
+        if is_new:
+            # Ip2: kn = 2 kna knb/(kna + knb), ks likewise from ks_a = kn_a * poisson
+            kna = young * ri
+            knb = young * rj
             ksa = kna * poisson
             ksb = knb * poisson
+            knks[s, 0] = 2.0 * kna * knb / (kna + knb)
             knks[s, 1] = 2.0 * ksa * ksb / (ksa + ksb) if ksa + ksb > 0.0 else 0.0
+            active[s] = 1
+        # Law2: Fn = (kn max(u,0)) n
+        fnm = knks[s, 0] * u
+        fnx = fnm * nx
+        fny = fnm * ny
+        if frictional:
+            # orthonormal_axis = n_old x n (z component); 0 for a new contact
+            a = 0.0 if is_new else nold[s, 0] * ny - nold[s, 1] * nx
+            # ScGeom::getIncidentVel with avoidGranularRatcheting:
+            # w = (v_j - v_i) alpha + w_j x (-r_j n) - w_i x (r_i n) + alpha K c
+            alpha = rsum / (rsum - u)
+            wx = ((vel[j, 0] - vel[i, 0]) * alpha + omega[j] * (rj * ny)) + omega[i] * (ri * ny)
+            wy = ((vel[j, 1] - vel[i, 1]) * alpha - omega[j] * (rj * nx)) - omega[i] * (ri * nx)
+            wx = wx + alpha * (k00 * cx + k01 * cy)
+            wy = wy + alpha * (k10 * cx + k11 * cy)
+            dot = nx * wx + ny * wy
+            wx = wx - dot * nx
+            wy = wy - dot * ny
+            # ScGeom::rotate: Fs -= Fs x (0,0,a) (first order, not norm preserving), then -ks*shearInc
+            f0 = 0.0 if is_new else fs[s, 0]
+            f1 = 0.0 if is_new else fs[s, 1]
+            ks = knks[s, 1]
+            tx = (f0 - f1 * a) - ks * (wx * dt)
+            ty = (f1 + f0 * a) - ks * (wy * dt)
+            maxfs = (fnx * fnx + fny * fny) * tan2
+            fs2 = tx * tx + ty * ty
+            if fs2 > maxfs:  # Coulomb, strict >, radial return
+                ratio = math.sqrt(maxfs) / math.sqrt(fs2)
+                tx = tx * ratio
+                ty = ty * ratio
+            fs[s, 0] = tx
+            fs[s, 1] = ty
+            fx = -fnx - tx
+            fy = -fny - ty
+            cross = nx * fy - ny * fx
+            ti = (ri - 0.5 * u) * cross
+            tj = (rj - 0.5 * u) * cross
         else:
-            knks[s, 1] = 0.0
-        fs[s, 0] = 0.0
-        fs[s, 1] = 0.0
-        active[s] = 1
-        a = 0.0
-    else:
-        # orthonormal_axis = n_old x n (z component)
-        a = nold[s, 0] * ny - nold[s, 1] * nx
-    nold[s, 0] = nx
-    nold[s, 1] = ny
-    kn = knks[s, 0]
-    # Law2: Fn = (kn max(u,0)) n
-    fnm = kn * u
-    fnx = fnm * nx
-    fny = fnm * ny
-    if frictional:
-        ks = knks[s, 1]
-        # ScGeom::getIncidentVel with avoidGranularRatcheting:
-        # w = (v_j - v_i) alpha + w_j x (-r_j n) - w_i x (r_i n) + alpha K c
-        alpha = rsum / (rsum - u)
-        wx = ((vel[j, 0] - vel[i, 0]) * alpha + omega[j] * (rj * ny)) + omega[i] * (ri * ny)
-        wy = ((vel[j, 1] - vel[i, 1]) * alpha - omega[j] * (rj * nx)) - omega[i] * (ri * nx)
-        kcx = K[0, 0] * cx + K[0, 1] * cy
-        kcy = K[1, 0] * cx + K[1, 1] * cy
-        wx = wx + alpha * kcx
-        wy = wy + alpha * kcy
-        dot = nx * wx + ny * wy
-        wx = wx - dot * nx
-        wy = wy - dot * ny
-        dsx = wx * dt
-        dsy = wy * dt
-        # ScGeom::rotate: Fs -= Fs x (0,0,a)  (first order, not norm preserving)
-        f0 = fs[s, 0]
-        f1 = fs[s, 1]
-        tx = f0 - f1 * a
-        ty = f1 + f0 * a
-        tx = tx - ks * dsx
-        ty = ty - ks * dsy
-        maxfs = (fnx * fnx + fny * fny) * tan2
-        fs2 = tx * tx + ty * ty
-        if fs2 > maxfs:  # Coulomb, strict >, radial return
-            ratio = math.sqrt(maxfs) / math.sqrt(fs2)
-            tx = tx * ratio
-            ty = ty * ratio
-        fs[s, 0] = tx
-        fs[s, 1] = ty
-        fx = -fnx - tx
-        fy = -fny - ty
-        cross = nx * fy - ny * fx
-        out_t[s, 0] = (ri - 0.5 * u) * cross
-        out_t[s, 1] = (rj - 0.5 * u) * cross
-    else:
-        fx = -fnx
-        fy = -fny
-        out_t[s, 0] = 0.0
-        out_t[s, 1] = 0.0
-    out_f[s, 0] = fx
-    out_f[s, 1] = fy
-    out_fn[s, 0] = fnx
-    out_fn[s, 1] = fny
-    return 1 if u > overlap_limit * min(ri, rj) else 0
+            fx = -fnx
+            fy = -fny
+            ti = 0.0
+            tj = 0.0
+        nold[s, 0] = nx
+        nold[s, 1] = ny
+        if accumulate:
+            force[i, 0] += fx
+            force[i, 1] += fy
+            force[j, 0] -= fx
+            force[j, 1] -= fy
+            if frictional:
+                torque[i] += ti
+                torque[j] += tj
+        else:
+            out_f[s, 0] = fx
+            out_f[s, 1] = fy
+            out_t[s, 0] = ti
+            out_t[s, 1] = tj
+        out_fn[s, 0] = fnx
+        out_fn[s, 1] = fny
+        nbad += 1 if u > overlap_limit * min(ri, rj) else 0
+    return nbad
 
 
-@njit(cache=True, inline="always")
-def gather_body(k, inc_ptr, inc, out_f, out_t, force, torque, frictional):
-    """Sum a body's slot contributions in ascending slot order (ForceResetter + addForce)."""
-    fx = 0.0
-    fy = 0.0
-    t = 0.0
-    for e in range(inc_ptr[k], inc_ptr[k + 1]):
-        code = inc[e]
-        s = code >> 1
-        if code & 1:
-            fx -= out_f[s, 0]
-            fy -= out_f[s, 1]
-            if frictional:
-                t += out_t[s, 1]
-        else:
-            fx += out_f[s, 0]
-            fy += out_f[s, 1]
-            if frictional:
-                t += out_t[s, 0]
-    force[k, 0] = fx
-    force[k, 1] = fy
-    torque[k] = t
+def gather_forces(n, inc_ptr, inc, out_f, out_t, force, torque, frictional):
+    """Each body's slot contributions summed in ascending slot order (ForceResetter + addForce)."""
+    for k in prange(n):
+        fx = 0.0
+        fy = 0.0
+        t = 0.0
+        for e in range(inc_ptr[k], inc_ptr[k + 1]):
+            code = inc[e]
+            s = code >> 1
+            if code & 1:
+                fx -= out_f[s, 0]
+                fy -= out_f[s, 1]
+                if frictional:
+                    t += out_t[s, 1]
+            else:
+                fx += out_f[s, 0]
+                fy += out_f[s, 1]
+                if frictional:
+                    t += out_t[s, 0]
+        force[k, 0] = fx
+        force[k, 1] = fy
+        torque[k] = t

@@ -7,7 +7,8 @@ Variants are compile-time specialisations (``numba.literally``), never branches 
 loop: ``frictional`` (tangential history and rotation), ``damped`` (Cundall damping), ``mode``
 (fixed L, isotropic servo, shear servo) and ``track_nonaffine``. The arithmetic flavour is a
 separate compiled function each: exact (as YADE: no fastmath, no FMA) or fast (fastmath), serial
-or threaded. They are one Python function compiled four ways (see :func:`_flavour`).
+or threaded. The loops are plain Python functions (contact.pair_forces, contact.gather_forces,
+integrate.newton_update) compiled four ways with the driver (see :func:`_flavour`).
 
 The per-pair results are written per slot and gathered per body in a fixed order, so the serial
 and threaded paths give the same bits, and a run is bitwise reproducible.
@@ -15,13 +16,14 @@ and threaded paths give the same bits, and a run is bitwise reproducible.
 from __future__ import annotations
 
 import types
+from typing import Optional
 
 import numba
-from numba import literally, njit, prange
+from numba import literally, njit
 
-from reference_engine.contact import gather_body, pair_force
+from reference_engine.contact import gather_forces, pair_forces
 from reference_engine.control import MODE_FIXED, next_velocity_gradient, stress_sum
-from reference_engine.integrate import newton_body
+from reference_engine.integrate import newton_update
 from reference_engine.partition import (build_incidence, build_pairs, count_beyond,
                                         displacement_threshold, transfer_history)
 from reference_engine.space import cell_prologue, flip_shift, perpendicular_widths
@@ -150,39 +152,43 @@ def _advance(nsteps, pos, vel, omega, force, torque, mass, inertia, radius, nona
              iv, fv, mode, frictional, damped, track_nonaffine):
     """Run ``nsteps`` steps. Returns a STATUS_* code; iv[I_STATUS_STEP] is the failing step.
 
-    ``prange`` loops are element-independent (their only reductions are integer counts), so the
-    serial flavours, which compile them as plain loops, give the same bits as the threaded ones.
+    PAIR_FORCES, GATHER_FORCES, NEWTON_UPDATE and SERIAL are bound in the globals each flavour
+    is compiled with (see :func:`_compile`). Serial flavours add forces to bodies inside the pair
+    loop; threaded ones store them per slot and gather them per body; both sum in ascending slot
+    order, and the other loops are element-independent (their only reductions are integer
+    counts), so all flavours of one arithmetic give the same bits.
     """
     literally(mode)
     literally(frictional)
     literally(damped)
     literally(track_nonaffine)
     n = pos.shape[0]
+    dt = fv[F_DT]
     for it in range(nsteps):
         st = _step_begin(pos, radius, cell, lst_i, lst_j, lst_c, act, nold, fs, knks, alt_i, alt_j,
                          alt_c, alt_act, alt_nold, alt_fs, alt_knks, inc_ptr, inc, xref, iv, fv)
         if st != STATUS_OK:
             iv[I_STATUS_STEP] = iv[I_STEPS]
             return st
-        m = iv[I_M]
-        bad = 0
-        for s in prange(m):
-            bad += pair_force(s, lst_i, lst_j, lst_c, pos, vel, omega, radius, cell[C_H], cell[C_K],
-                              fv[F_DT], fv[F_YOUNG], fv[F_POISSON], fv[F_TAN2], act, nold, fs, knks,
-                              out_f, out_t, out_fn, fv[F_OVERLAP], frictional)
-        for k in prange(n):
-            gather_body(k, inc_ptr, inc, out_f, out_t, force, torque, frictional)
+        H = cell[C_H]
+        Kc = cell[C_K]
+        bad = PAIR_FORCES(iv[I_M], lst_i, lst_j, lst_c, pos, vel, omega, radius,
+                          H[0, 0], H[0, 1], H[1, 0], H[1, 1], Kc[0, 0], Kc[0, 1], Kc[1, 0], Kc[1, 1],
+                          dt, fv[F_YOUNG], fv[F_POISSON], fv[F_TAN2], act, nold, fs, knks,
+                          out_f, out_t, out_fn, fv[F_OVERLAP], force, torque, frictional, SERIAL)
+        if not SERIAL:
+            GATHER_FORCES(n, inc_ptr, inc, out_f, out_t, force, torque, frictional)
         _step_control(pos, cell, lst_i, lst_j, lst_c, act, fs, out_fn, iv, fv, mode, it == nsteps - 1)
         if bad > 0:
             iv[I_STATUS_STEP] = iv[I_STEPS]
             iv[I_BAD] = bad
             return STATUS_OVERLAP
-        dom = _d_omega(cell)
-        nonfinite = 0
-        for k in prange(n):
-            nonfinite += newton_body(k, pos, vel, omega, force, torque, mass, inertia, cell[C_L],
-                                     cell[C_LNEW], dom, fv[F_DT], fv[F_LAMBDA], nonaffine, vfluct,
-                                     damped, frictional, track_nonaffine)
+        Lp = cell[C_L]
+        Ln = cell[C_LNEW]
+        nonfinite = NEWTON_UPDATE(n, pos, vel, omega, force, torque, mass, inertia,
+                                  Lp[0, 0], Lp[0, 1], Lp[1, 0], Lp[1, 1], Ln[0, 0], Ln[0, 1], Ln[1, 0],
+                                  Ln[1, 1], _d_omega(cell), dt, fv[F_LAMBDA], nonaffine, vfluct,
+                                  damped, frictional, track_nonaffine)
         _step_end(cell, iv, fv)
         if nonfinite > 0:
             iv[I_STATUS_STEP] = iv[I_STEPS] - 1
@@ -191,19 +197,35 @@ def _advance(nsteps, pos, vel, omega, force, torque, mass, inertia, radius, nona
     return STATUS_OK
 
 
-def _flavour(name: str, **flags):
-    """Compile ``_advance`` under its own name: numba's cache file is keyed by the qualified name
-    (not by the parallel/fastmath flags), so each flavour needs a distinct one."""
-    fn = types.FunctionType(_advance.__code__, _advance.__globals__, name, _advance.__defaults__)
+def _compile(py_fn, name: str, bind: Optional[dict] = None, **flags):
+    """Compile ``py_fn`` under its own name (numba's cache file is keyed by the qualified name,
+    not by the parallel/fastmath flags, so each flavour needs a distinct one), with ``bind``
+    added to the globals it sees."""
+    glb = dict(py_fn.__globals__)
+    glb.update(bind or {})
+    fn = types.FunctionType(py_fn.__code__, glb, name, py_fn.__defaults__, py_fn.__closure__)
     fn.__qualname__ = name
-    fn.__doc__ = _advance.__doc__
-    return njit(cache=True, **flags)(fn)
+    fn.__doc__ = py_fn.__doc__
+    # error_model='numpy': a division by zero gives inf/nan as in YADE's C++ (and the blow-up
+    # guard reports it) instead of a Python exception check on every division.
+    return njit(cache=True, error_model="numpy", **flags)(fn)
 
 
-advance_exact = _flavour("advance_exact")
-advance_exact_threads = _flavour("advance_exact_threads", parallel=True)
-advance_fast = _flavour("advance_fast", fastmath=True)
-advance_fast_threads = _flavour("advance_fast_threads", parallel=True, fastmath=True)
+def _flavour(name: str, parallel: bool = False, **flags):
+    loops = {
+        "PAIR_FORCES": _compile(pair_forces, f"pair_forces_{name}", parallel=parallel, **flags),
+        "GATHER_FORCES": _compile(gather_forces, f"gather_forces_{name}", parallel=parallel, **flags),
+        "NEWTON_UPDATE": _compile(newton_update, f"newton_update_{name}", parallel=parallel, **flags),
+        "SERIAL": not parallel,
+    }
+    # The driver itself has no parallel loop; its threaded loops are the ones bound above.
+    return _compile(_advance, f"advance_{name}", loops, **flags)
+
+
+advance_exact = _flavour("exact")
+advance_exact_threads = _flavour("exact_threads", parallel=True)
+advance_fast = _flavour("fast", fastmath=True)
+advance_fast_threads = _flavour("fast_threads", parallel=True, fastmath=True)
 
 FLAVOURS = {
     ("exact", False): advance_exact,
