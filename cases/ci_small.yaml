@@ -30,3 +30,13 @@ numerics:
   dt_factor: 0.1
   output:
     frame_strain: 0.005
+checks:
+  engines:
+    - {observable: solid_fraction, k: 3.0}
+    - {observable: coordination, k: 3.0}
+    - {observable: coordination_nonrattler, k: 3.0}
+    - {observable: friction_coefficient, k: 3.0}
+    - {observable: flatness_short, k: 3.0}
+    - {observable: flatness_long, k: 3.0}
+    - {observable: spectral_exponent, k: 3.0}
+    - {observable: diffusion_exponent, k: 3.0}

@@ -41,12 +41,15 @@ AnalyticQuantity = Literal[
     "contact_duration",
     "restitution_coefficient",
     "sliding_force_ratio",
-    "sticking_tangential_displacement",
     "final_spin",
+    "stick_oscillation_period",
 ]
 
 PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 Fraction01 = Annotated[float, Field(ge=0, lt=1, allow_inf_nan=False)]
+FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
+Vec2 = Annotated[list[FiniteFloat], Field(min_length=2, max_length=2)]
+PositiveVec2 = Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)]
 
 
 class _Model(BaseModel):
@@ -96,8 +99,8 @@ class Body(_Model):
     """One disc of an explicit scene."""
 
     radius: PositiveFloat = Field(description="Disc radius [length].")
-    position: tuple[float, float] = Field(description="Centre (x, y) [length], unwrapped.")
-    velocity: tuple[float, float] = Field((0.0, 0.0), description="Velocity [length/time].")
+    position: Vec2 = Field(description="Centre (x, y) [length], unwrapped.")
+    velocity: Vec2 = Field(default_factory=lambda: [0.0, 0.0], description="Velocity [length/time].")
     angular_velocity: float = Field(0.0, description="Spin about z [rad/time].")
 
 
@@ -105,7 +108,7 @@ class ExplicitPacking(_Model):
     """A few bodies placed by hand in a fixed rectangular periodic cell (analytic scenes)."""
 
     kind: Literal["explicit"] = Field(description="Scene kind: 'explicit' (listed bodies).")
-    cell: tuple[PositiveFloat, PositiveFloat] = Field(description="Cell width and height [length].")
+    cell: PositiveVec2 = Field(description="Cell width and height [length].")
     bodies: list[Body] = Field(min_length=1, max_length=10_000, description="The discs.")
 
 
@@ -364,7 +367,7 @@ def estimated_dense_cell(case: Case) -> tuple[float, float]:
     """Cell width and height [length] once compacted (solid fraction 0.85, an upper bound)."""
     p = case.packing
     if isinstance(p, ExplicitPacking):
-        return p.cell
+        return p.cell[0], p.cell[1]
     area = p.n_particles * p.diameter.mean_area / 0.85
     width = math.sqrt(area / p.aspect_ratio)
     return width, width * p.aspect_ratio
@@ -407,6 +410,10 @@ def cross_field_problems(case: Case) -> list[tuple[tuple, str]]:
         out.append((("protocol",), "a generated packing needs protocol.preparation (compaction to P0)"))
     if isinstance(p, ExplicitPacking) and pr.preparation is not None:
         out.append((("protocol", "preparation"), "an explicit scene is used as given; remove preparation"))
+    if "yade" in case.engines and m.poisson == 0.0:
+        out.append((("material", "poisson"),
+                    "YADE computes ks = 2 ksa ksb/(ksa + ksb) = 0/0 = NaN when poisson is 0; "
+                    "use a small positive value or drop yade from engines"))
     needs_p0 = pr.preparation is not None or pr.compaction is not None or (
         pr.shear is not None and (pr.shear.volume == "servo" or pr.shear.inertial_number is not None))
     if needs_p0 and pr.pressure is None:

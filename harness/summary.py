@@ -17,7 +17,8 @@ computed, ``{"value": null, "stderr": null, "reason": "..."}``; no NaN anywhere)
         "diffusion_exponent",
         "diffusion_exponent_single":   {value, stderr, tau_min, tau_max, x: {..}, y: {..}}},
      "curves": {"contact_number_histogram", "spectrum", "pair_dispersion",
-                "single_dispersion", "pdf": {"short", "long"}},
+                "single_dispersion", "pdf": {"short", "long"},
+                "snapshot", "particle_path"  (report Figs. 1 and 5: harness.observables.figure_data)},
      "notes": [..]}
 """
 from __future__ import annotations
@@ -186,6 +187,13 @@ def analyse_trajectory(traj, settings: Optional[AnalysisSettings] = None,
         "single_dispersion": disp_curve(single),
         "pdf": {"short": pdf_at(a.flatness_short_tau), "long": pdf_at(a.flatness_long_tau)},
     }
+    from harness.observables import figure_data
+
+    short_i = tracers.index_of(a.flatness_short_tau)
+    short_lag = int(tracers.lags[short_i]) if short_i is not None else 1
+    curves["snapshot"] = figure_data.snapshot(traj, na, window_frames=short_lag)
+    curves["particle_path"] = figure_data.particle_path(traj, na)
+    clock.lap("figure_data")
     if spectrum.reason:
         curves["spectrum"]["reason"] = spectrum.reason
     if pairs.reason:

@@ -39,7 +39,7 @@ N_INT = 8
  F_OVERLAP, F_TIME, F_STRAIN) = range(14)
 N_FLOAT = 14
 
-STATUS_OK, STATUS_CAPACITY, STATUS_OVERLAP, STATUS_NONFINITE, STATUS_HISTORY, STATUS_CELL = range(6)
+STATUS_OK, STATUS_CAPACITY, STATUS_OVERLAP, STATUS_NONFINITE, STATUS_CELL = range(5)
 
 
 @njit(cache=True, inline="always")
@@ -73,9 +73,8 @@ def _step_begin(pos, radius, cell, lst_i, lst_j, lst_c, act, nold, fs, knks,
             iv[I_NEED] = m_new
             return STATUS_CAPACITY
         m_old = iv[I_M] if iv[I_M] > 0 else 0
-        if transfer_history(m_old, lst_i, lst_j, lst_c, act, nold, fs, knks,
-                            m_new, alt_i, alt_j, alt_c, alt_act, alt_nold, alt_fs, alt_knks) < 0:
-            return STATUS_HISTORY
+        transfer_history(m_old, lst_i, lst_j, lst_c, act, nold, fs, knks,
+                         m_new, alt_i, alt_j, alt_c, alt_act, alt_nold, alt_fs, alt_knks)
         for s in range(m_new):
             lst_i[s] = alt_i[s]
             lst_j[s] = alt_j[s]

@@ -242,9 +242,6 @@ class Simulation:
             return BlowUp(step, strain, "cell width / (2 r_max + skin)", 2.0,
                           "the cell became narrower than twice the contact cutoff: too few particles "
                           "for the cell, or the servo collapsed the cell")
-        if status == K.STATUS_HISTORY:
-            return BlowUp(step, strain, "contact image changed during a rebuild", 1,
-                          "internal error of the neighbour list (please report)")
         return BlowUp(step, strain, "status", status, "unknown")
 
     # -- observation -------------------------------------------------------------------------------

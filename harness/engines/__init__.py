@@ -66,5 +66,7 @@ def run_engine(loaded: LoadedCase, engine: str, out: Path, *, resume: bool = Fal
     else:
         raise EngineError(f"unknown engine '{engine}' (reference, yade)")
     summary = build_summary(info.trajectory, loaded, info)
+    summary["case_hash"] = loaded.hash
+    summary["run_extra"] = info.extra
     write_summary(rdir / "summary.json", summary)
     return summary

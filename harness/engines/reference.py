@@ -24,7 +24,7 @@ from harness.trajectory import PHASES, ContactFrame, TrajectoryWriter
 def engine_version(plan: RunPlan) -> str:
     import reference_engine
 
-    return f"reference {reference_engine.__version__} ({plan.variant})"
+    return f"reference {reference_engine.__version__}+{reference_engine._source_hash()[:12]} ({plan.variant})"
 
 
 def _params(plan: RunPlan):

@@ -37,6 +37,27 @@ SHEAR = SCRIPTS_DIR / "shear.py"
 _POLL_S = 0.1
 
 
+def scripts_hash() -> str:
+    """Short hash of the YADE scripts (part of the version: a changed script is a new engine)."""
+    import hashlib
+
+    h = hashlib.sha256()
+    for path in sorted(SCRIPTS_DIR.glob("*.py")):
+        h.update(path.name.encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()[:12]
+
+
+def engine_version(version: Optional[str] = None) -> str:
+    """'yade VERSION (scripts HASH)': what a run records and run reuse compares."""
+    if version is None:
+        try:
+            version = find_yade().version
+        except YadeNotFound:
+            version = "missing"
+    return f"yade {version} (scripts {scripts_hash()})"
+
+
 def frame_path(frames_dir: Path, number: int) -> Path:
     return Path(frames_dir) / f"frame_{number:06d}.npz"
 
@@ -206,7 +227,7 @@ def run_yade(loaded: LoadedCase, plan: RunPlan, initial_state: Path, run_dir: Pa
         if os.environ.get("HARNESS_KEEP_FRAMES") != "1" and frames_dir.exists():
             shutil.rmtree(frames_dir, ignore_errors=True)
     wall = time.perf_counter() - t_start
-    return RunInfo(engine="yade", engine_version="yade " + version, n_particles=state.n,
+    return RunInfo(engine="yade", engine_version=engine_version(version), n_particles=state.n,
                    steps=run_plan.total_steps, strain=strain, wall_time_s=wall,
                    loop_time_s=float(done["loop_time_s"]), trajectory=traj_path,
                    extra=dict(extra, yade_wall_time_s=done.get("wall_time_s")))
@@ -218,7 +239,7 @@ def _convert(frames_dir: Path, traj_path: Path, plan: RunPlan, schedule, state, 
     writer = TrajectoryWriter(
         traj_path, n_particles=state.n, radius=state.radius, mass=state.mass,
         inertia=state.inertia, case_text=loaded.text, case_hash=loaded.hash, engine="yade",
-        engine_version="yade " + version, dt=plan.dt, lz=plan.lz, extra=extra,
+        engine_version=engine_version(version), dt=plan.dt, lz=plan.lz, extra=extra,
         optional_fields=())
     strain = 0.0
     try:

@@ -1,0 +1,216 @@
+"""``harness compare``: run the engines a case names, check them, write ``comparison.json``.
+
+Three kinds of check, each stated in the case file (``checks``):
+
+* engine against engine: ``|a - b| <= k sqrt(se_a^2 + se_b^2) + floor``;
+* engine against the paper: ``|a - paper| <= band`` (the paper's value and sentence live in
+  :mod:`harness.paper`, the band and its reason in the case);
+* engine against a closed form (:mod:`harness.analytic`): relative error <= tolerance.
+
+A check whose value could not be computed (a run too short for a fit, say) is reported with
+status ``not computed`` and counts as not passed. Runs are reused when their ``summary.json``
+has the same case hash and engine version (``--rerun`` forces new runs).
+"""
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Optional
+
+from harness.atomic import write_json_atomic
+from harness.caseio import CaseError, LoadedCase, load_case
+from harness.engines import EngineError, run_directory, run_engine
+from harness.paper import PAPER_VALUES
+
+SCHEMA = "harness.comparison/1"
+EXIT_OK, EXIT_FAIL, EXIT_BAD = 0, 1, 2
+
+
+def current_engine_version(engine: str, loaded: LoadedCase) -> str:
+    """The version string a fresh run of ``engine`` would record (for run reuse)."""
+    if engine == "reference":
+        from harness.engines.reference import engine_version
+        from harness.run_plan import make_plan
+
+        return engine_version(make_plan(loaded.case, loaded.hash))
+    from harness.engines.yade import engine_version as yade_version
+
+    return yade_version()
+
+
+def cached_summary(loaded: LoadedCase, engine: str, out: Path) -> Optional[dict]:
+    """The summary of an earlier run of the same case and engine version, or None."""
+    path = run_directory(out, loaded.case.name, engine) / "summary.json"
+    traj = path.parent / "trajectory.h5"
+    if not path.exists() or not traj.exists():
+        return None
+    try:
+        summary = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    if summary.get("case_hash") != loaded.hash:
+        return None
+    try:
+        if summary.get("engine_version") != current_engine_version(engine, loaded):
+            return None
+    except Exception:
+        return None
+    return summary
+
+
+def _value(summary: dict, observable: str) -> tuple[Optional[float], Optional[float], str]:
+    entry = summary.get("observables", {}).get(observable)
+    if not isinstance(entry, dict):
+        return None, None, f"{observable} is not in the summary"
+    return entry.get("value"), entry.get("stderr"), entry.get("reason", "")
+
+
+def _check(observable: str, engine: str, against: str, value, expected, tolerance: str,
+           passed: Optional[bool], reason: str = "", **extra) -> dict:
+    status = "not computed" if passed is None else ("pass" if passed else "fail")
+    d = {"observable": observable, "engine": engine, "against": against, "value": value,
+         "expected": expected, "tolerance": tolerance, "passed": bool(passed), "status": status}
+    if reason:
+        d["reason"] = reason
+    d.update(extra)
+    return d
+
+
+def engine_checks(loaded: LoadedCase, summaries: dict) -> list[dict]:
+    out = []
+    if "reference" not in summaries or "yade" not in summaries:
+        return out
+    for chk in loaded.case.checks.engines:
+        a, sa, ra = _value(summaries["reference"], chk.observable)
+        b, sb, rb = _value(summaries["yade"], chk.observable)
+        tol_text = f"k={chk.k:g} x sqrt(se_ref^2 + se_yade^2) + {chk.floor:g}"
+        if a is None or b is None or sa is None or sb is None:
+            out.append(_check(chk.observable, "reference", "yade", a, b, tol_text, None,
+                              reason="; ".join(r for r in (ra, rb) if r) or "no standard error"))
+            continue
+        tol = chk.k * math.sqrt(sa * sa + sb * sb) + chk.floor
+        out.append(_check(chk.observable, "reference", "yade", a, b, tol_text, abs(a - b) <= tol,
+                          stderr=sa, expected_stderr=sb, tolerance_value=tol, difference=a - b))
+    return out
+
+
+def paper_checks(loaded: LoadedCase, summaries: dict) -> list[dict]:
+    out = []
+    for chk in loaded.case.checks.paper:
+        pv = PAPER_VALUES[chk.observable]
+        for engine, summary in summaries.items():
+            v, se, reason = _value(summary, chk.observable)
+            tol_text = f"+-{chk.band:g}: {chk.reason}"
+            if v is None:
+                out.append(_check(chk.observable, engine, "paper", None, pv.value, tol_text, None,
+                                  reason=reason or "not computed", source=pv.sentence))
+                continue
+            out.append(_check(chk.observable, engine, "paper", v, pv.value, tol_text,
+                              abs(v - pv.value) <= chk.band, stderr=se, tolerance_value=chk.band,
+                              source=pv.sentence))
+    return out
+
+
+def analytic_checks(loaded: LoadedCase, out_dir: Path, engines: list[str]) -> list[dict]:
+    from harness.analytic import AnalyticError, measure
+    from harness.trajectory import Trajectory
+
+    out = []
+    for engine in engines:
+        traj_path = run_directory(out_dir, loaded.case.name, engine) / "trajectory.h5"
+        with Trajectory(traj_path) as traj:
+            for chk in loaded.case.checks.analytic:
+                tol_text = f"relative {chk.tolerance:g}"
+                try:
+                    m = measure(loaded.case, chk.quantity, traj)
+                except AnalyticError as exc:
+                    out.append(_check(chk.quantity, engine, "analytic", None, None, tol_text, None,
+                                      reason=str(exc), source=chk.source))
+                    continue
+                if m.value is None:
+                    out.append(_check(chk.quantity, engine, "analytic", None, m.expected, tol_text,
+                                      None, reason=m.reason, source=chk.source))
+                    continue
+                rel = abs(m.value - m.expected) / abs(m.expected) if m.expected != 0 else abs(m.value)
+                out.append(_check(chk.quantity, engine, "analytic", m.value, m.expected, tol_text,
+                                  rel <= chk.tolerance, relative_error=rel, source=chk.source))
+    return out
+
+
+def compare_case(loaded: LoadedCase, out: Path, *, engines: Optional[list[str]] = None,
+                 rerun: bool = False, log=print) -> dict:
+    """Run (or reuse) the engines, evaluate the checks, write comparison.json; returns it."""
+    out = Path(out)
+    names = [e for e in loaded.case.engines if engines is None or e in engines]
+    summaries = {}
+    reused = {}
+    for engine in names:
+        cached = None if rerun else cached_summary(loaded, engine, out)
+        if cached is not None:
+            summaries[engine] = cached
+            reused[engine] = True
+            log(f"{engine}: reusing {run_directory(out, loaded.case.name, engine)}")
+            continue
+        log(f"{engine}: running {loaded.case.name} ...")
+        summaries[engine] = run_engine(loaded, engine, out)
+        reused[engine] = False
+    checks = engine_checks(loaded, summaries) + paper_checks(loaded, summaries) + \
+        analytic_checks(loaded, out, names)
+    result = {"schema": SCHEMA, "case": loaded.case.name, "case_hash": loaded.hash,
+              "tier": loaded.case.tier, "engines": names, "reused": reused,
+              "passed": bool(checks) and all(c["passed"] for c in checks), "checks": checks,
+              "n_checks": len(checks),
+              "n_failed": sum(1 for c in checks if c["status"] == "fail"),
+              "n_not_computed": sum(1 for c in checks if c["status"] == "not computed")}
+    write_json_atomic(out / loaded.case.name / "comparison.json", result)
+    return result
+
+
+def _fmt(v, se=None) -> str:
+    if v is None:
+        return "-"
+    s = f"{v:.4g}"
+    return s + (f" +- {se:.2g}" if se is not None else "")
+
+
+def format_table(result: dict, summaries: Optional[dict] = None) -> str:
+    """One line per check: observable, engine, value, expected, tolerance, verdict."""
+    rows = [("observable", "engine", "against", "value", "expected", "verdict")]
+    for c in result["checks"]:
+        rows.append((c["observable"], c["engine"], c["against"], _fmt(c["value"], c.get("stderr")),
+                     _fmt(c["expected"], c.get("expected_stderr")),
+                     c["status"].upper() + (f" ({c['reason']})" if c.get("reason") and c["status"] != "pass" else "")))
+    widths = [max(len(str(r[i])) for r in rows) for i in range(5)]
+    lines = ["  ".join(str(r[i]).ljust(widths[i]) for i in range(5)) + "  " + r[5] for r in rows]
+    lines.insert(1, "-" * len(lines[0]))
+    return "\n".join(lines)
+
+
+def compare_case_cli(case_path: str, out: Path, *, engines: Optional[list[str]] = None,
+                     rerun: bool = False) -> int:
+    """CLI body of ``harness compare``: exit 0 all pass, 1 a check failed, 2 bad input/engine."""
+    try:
+        loaded = load_case(case_path)
+    except CaseError as exc:
+        for p in exc.problems:
+            print(p, file=sys.stderr)
+        return EXIT_BAD
+    try:
+        result = compare_case(loaded, out, engines=engines, rerun=rerun)
+    except EngineError as exc:
+        print(f"harness compare: {exc}", file=sys.stderr)
+        return EXIT_BAD
+    print(format_table(result))
+    try:
+        from harness.report import write_case_report
+
+        report = write_case_report(Path(out), loaded.case.name)
+        print(f"report: {report}")
+    except ImportError:  # pragma: no cover - report module not installed
+        pass
+    verdict = "PASS" if result["passed"] else "FAIL"
+    print(f"{loaded.case.name}: {verdict} ({result['n_checks']} checks, {result['n_failed']} failed, "
+          f"{result['n_not_computed']} not computed)")
+    return EXIT_OK if result["passed"] else EXIT_FAIL
