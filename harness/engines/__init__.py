@@ -50,9 +50,15 @@ def run_engine(loaded: LoadedCase, engine: str, out: Path, *, resume: bool = Fal
     if engine not in loaded.case.engines:
         raise EngineError(f"case {loaded.case.name} does not list engine '{engine}' "
                           f"(engines: {', '.join(loaded.case.engines)})")
+    from reference_engine.prepare import PreparationError
+    from reference_engine.simulate import BlowUp
+
     plan = make_plan(loaded.case, loaded.hash)
     case_dir = Path(out) / loaded.case.name
-    initial = ensure_initial_state(loaded, case_dir)
+    try:
+        initial = ensure_initial_state(loaded, case_dir)
+    except (PreparationError, BlowUp) as exc:
+        raise EngineError(f"preparation of case {loaded.case.name} (reference engine): {exc}") from None
     rdir = run_directory(out, loaded.case.name, engine)
     rdir.mkdir(parents=True, exist_ok=True)
     if engine == "reference":
