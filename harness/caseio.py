@@ -201,11 +201,11 @@ def _data_path(loc: tuple, data: Any) -> tuple:
     return tuple(out)
 
 
-def _model_at(path: tuple, data: Any) -> type[BaseModel] | None:
+def _model_at(path: tuple, data: Any, root: type[BaseModel] = Case) -> type[BaseModel] | None:
     """The pydantic model class that validates the mapping at ``path`` (for allowed keys)."""
     from harness import case as case_mod
 
-    model: Any = Case
+    model: Any = root
     cur = data
     for part in path:
         if model is None:
@@ -245,12 +245,12 @@ def _fmt(value: Any) -> str:
     return text if len(text) <= 60 else text[:57] + "..."
 
 
-def _message(err: dict, path: tuple, data: Any) -> str:
+def _message(err: dict, path: tuple, data: Any, root: type[BaseModel] = Case) -> str:
     kind = err["type"]
     ctx = err.get("ctx", {}) or {}
     value = err.get("input")
     if kind == "extra_forbidden":
-        model = _model_at(path[:-1], data)
+        model = _model_at(path[:-1], data, root)
         allowed = ", ".join(model.model_fields) if model is not None else "see `harness schema`"
         return f"unknown key '{path[-1]}'; allowed here: {allowed}"
     if kind == "missing":
@@ -285,6 +285,28 @@ def _ensure_finite(data: Any, path: tuple, lines: _Lines, fname: str, out: list[
     elif isinstance(data, float) and not math.isfinite(data):
         out.append(Problem(fname, lines.line_of(path), _dotted(path),
                            f"must be a finite number (found {data!r})"))
+
+
+def parse_yaml(text: str, fname: str) -> tuple[Any, "_Lines"]:
+    """Strict YAML (no duplicate keys, tags or aliases) and the line of every key; raises CaseError."""
+    return _parse_yaml(text, fname)
+
+
+def validate_model(root: type[BaseModel], data: Any, lines: "_Lines", fname: str):
+    """``root.model_validate(data)`` with every error as a FILE:LINE: path: message Problem."""
+    problems: list[Problem] = []
+    if not isinstance(data, dict):
+        raise CaseError([Problem(fname, 1, "(file)", "must be a mapping")])
+    _ensure_finite(data, (), lines, fname, problems)
+    if problems:
+        raise CaseError(problems)
+    try:
+        return root.model_validate(data)
+    except ValidationError as exc:
+        for err in exc.errors():
+            path = _data_path(tuple(err["loc"]), data)
+            problems.append(Problem(fname, lines.line_of(path), _dotted(path), _message(err, path, data, root)))
+        raise CaseError(problems) from None
 
 
 def parse_case(text: str, fname: str = "<case>") -> LoadedCase:

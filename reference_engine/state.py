@@ -72,7 +72,7 @@ def save_initial_state(path: Union[str, Path], state: InitialState) -> None:
              position=state.position, velocity=state.velocity,
              angular_velocity=state.angular_velocity, cell=state.cell,
              meta=np.array(json.dumps(state.meta, sort_keys=True)))
-    tmp = path.with_name(path.name + ".partial")
+    tmp = path.with_name(f"{path.name}.{os.getpid()}.partial")  # unique: parallel writers
     tmp.write_bytes(buf.getvalue())
     os.replace(tmp, path)
 

@@ -1,11 +1,12 @@
 """The initial state both engines start from, made once per case by the reference engine.
 
-Stored as ``DIR/<case>/initial_state.npz`` beside a ``initial_state.json`` that records what it
-was made from (:func:`harness.run_plan.preparation_key`); a case whose packing, material or
-preparation changed gets a new one, any other change reuses it.
+Stored as ``DIR/_initial_states/<key>.npz``, keyed by what it is made from
+(:func:`harness.run_plan.preparation_key`): a case whose packing, material or preparation changed
+gets a new one, any other change (the shear, the output, the checks) reuses it.
 """
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import json
 import os
@@ -81,20 +82,25 @@ def build_initial_state(loaded: LoadedCase, *, quiet: bool = False):
 
 
 def ensure_initial_state(loaded: LoadedCase, case_dir: Path) -> Path:
-    """Path of the case's initial state, made if missing or stale."""
+    """Path of the case's initial state, made if missing.
+
+    Initial states are shared by every case of the output folder with the same preparation key
+    (``DIR/_initial_states/<key>.npz``: the points of a sweep that only change the shear reuse
+    one packing); ``DIR/<case>/initial_state.json`` records which one a case used.
+    """
     from reference_engine.state import save_initial_state
 
     case_dir = Path(case_dir)
-    path = case_dir / "initial_state.npz"
-    key_path = case_dir / "initial_state.json"
     key = _key_hash(loaded)
-    if path.exists() and key_path.exists():
-        try:
-            if json.loads(key_path.read_text()).get("key") == key:
-                return path
-        except (OSError, ValueError):
-            pass
-    state = build_initial_state(loaded)
-    save_initial_state(path, state)
-    write_json_atomic(key_path, {"key": key, "case": loaded.case.name, "meta": state.meta})
+    path = case_dir.parent / "_initial_states" / f"{key[:24]}.npz"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    # One maker per packing: parallel sweep points with the same packing wait for it.
+    with open(path.with_suffix(".lock"), "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not path.exists():
+            state = build_initial_state(loaded)
+            save_initial_state(path, state)
+            write_json_atomic(path.with_suffix(".json"), {"key": key, "made_for": loaded.case.name,
+                                                          "meta": state.meta})
+    write_json_atomic(case_dir / "initial_state.json", {"key": key, "path": str(path)})
     return path

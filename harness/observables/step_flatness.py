@@ -1,0 +1,104 @@
+"""Flatness at the finest time resolution: the one-step window (the paper's tau = 10^-7).
+
+For a window of one time step the tracer velocity ``v(t, t + dt) = ds/dt`` is the fluctuating
+velocity of that step, ``v - L x``. It is stored per frame by the reference engine
+(``fluctuating_velocity``); for a trajectory without it (YADE) it is the frame's absolute
+half-step velocity minus ``L x`` at the frame's positions (those are one step later than the
+positions the velocity belongs to: the difference, ``L v dt``, is of order ``gdot dt`` relative
+to the fluctuation and negligible). The particle mean is removed per frame (the paper's
+``<ds> = 0``) and ``F = <v^4>/<v^2>^2 - 3`` is pooled over particles and steady frames, per
+component, with the block-jackknife error over contiguous blocks of frames. The window in strain
+units is ``gdot dt`` (``gdot`` the mean shear rate of the steady frames).
+"""
+from __future__ import annotations
+
+from typing import Any, Optional
+
+import numpy as np
+
+from harness.observables._base import Analysis, result
+from harness.observables.frames import SteadyState
+from harness.stats import Estimate, block_edges, estimate_from_jackknife, jackknife
+from harness.trajectory import Trajectory
+
+
+def _flatness(t: np.ndarray) -> np.ndarray:
+    with np.errstate(divide="ignore", invalid="ignore"):
+        fx = t[2] * t[4] / (t[0] * t[0]) - 3.0
+        fy = t[3] * t[4] / (t[1] * t[1]) - 3.0
+    return np.array([fx, fy, 0.5 * (fx + fy)])
+
+
+class StepFlatness(Analysis):
+    """Flatness of the one-step fluctuating velocities in steady shear.
+
+    Parameters: ``n_blocks``, ``steady`` (a :class:`SteadyState`, computed or not; None: detect).
+    Results: ``tau`` (strain per step), ``flatness`` (Estimate of the x/y mean), ``flatness_x``,
+    ``flatness_y``, ``source`` ('stored' or 'frames'), ``n_frames``.
+    """
+
+    def __init__(self, n_blocks: int = 8, steady: Any = None):
+        self.n_blocks = int(n_blocks)
+        self.steady = steady
+
+    def compute(self, traj: Trajectory) -> "StepFlatness":
+        st = self.steady if isinstance(self.steady, SteadyState) else SteadyState()
+        if not st.computed:
+            st.compute(traj)
+        self.steady = st
+        frames = st.frames
+        self._source = "stored" if traj.has("fluctuating_velocity") else "frames"
+        self._n = int(frames.size)
+        self._tau: Optional[float] = None
+        missing = st.reason or (None if frames.size >= 2 else "fewer than 2 steady frames")
+        if missing:
+            self._est = self._ex = self._ey = Estimate.missing(missing)
+            return self._done()
+        gdot = float(np.mean(traj.velocity_gradient[frames, 0, 1]))
+        self._tau = gdot * traj.dt
+        rows = np.empty((frames.size, 5))
+        for r, k in enumerate(frames):
+            if self._source == "stored":
+                v = traj.fluctuating_velocity(int(k))
+            else:
+                x = traj.position(int(k))
+                v = traj.velocity(int(k)) - x @ traj.velocity_gradient[k].T
+            v = v - v.mean(axis=0)
+            v2 = v * v
+            rows[r] = (v2[:, 0].sum(), v2[:, 1].sum(), (v2[:, 0] ** 2).sum(), (v2[:, 1] ** 2).sum(), v.shape[0])
+        nb = int(min(self.n_blocks, frames.size))
+        edges = block_edges(frames.size, nb)
+        sums = np.add.reduceat(rows, edges[:-1], axis=0)
+        theta, se, _ = jackknife(sums, _flatness)
+        strain = traj.strain[frames]
+        block_strain = float((strain[-1] - strain[0]) / nb) if frames.size > 1 else None
+        kw = dict(n_blocks=nb, n_samples=int(rows[:, 4].sum()), block_strain=block_strain,
+                  extra={"tau": self._tau, "source": self._source})
+        self._ex = estimate_from_jackknife(theta[0], se[0], **kw)
+        self._ey = estimate_from_jackknife(theta[1], se[1], **kw)
+        self._est = estimate_from_jackknife(theta[2], se[2], **kw)
+        return self._done()
+
+    @result
+    def tau(self) -> Optional[float]:
+        return self._tau
+
+    @result
+    def flatness(self) -> Estimate:
+        return self._est
+
+    @result
+    def flatness_x(self) -> Estimate:
+        return self._ex
+
+    @result
+    def flatness_y(self) -> Estimate:
+        return self._ey
+
+    @result
+    def source(self) -> str:
+        return self._source
+
+    @result
+    def n_frames(self) -> int:
+        return self._n

@@ -1,0 +1,369 @@
+"""``harness sweep SWEEP.yaml``: the speed-accuracy trade, measured.
+
+A sweep is a base case plus axes (dotted case fields such as ``protocol.shear.inertial_number``,
+``numerics.dt_factor``, ``packing.n_particles``, ``numerics.variant``, or the two derived axes
+``stiffness_number`` = kn/P0 (sets ``material.young``) and ``engine``). Each point is a case of
+its own, named by the content hash of its settings, run with the usual adapters: a rerun is a
+cache hit (same case hash and engine version) and an interrupted sweep resumes where it stopped.
+Points run on a local process pool, or with ``--scheduler ADDRESS`` on a ``dask.distributed``
+cluster (one numba thread per point; for SLURM start the cluster with dask-jobqueue, e.g.
+``SLURMCluster(cores=1, processes=1, memory="4GB").scale(jobs=32)`` and pass its
+``scheduler_address``).
+
+For every point: wall time, particle-steps, each observable with its standard error, and its
+error against the most accurate point (given by ``reference`` or, by default, the costliest);
+then per observable the Pareto front of cost against error and the cheapest settings that keep
+the observable within each tolerance of the converged value. Written to
+``DIR/sweeps/<name>/sweep.json`` and ``report.html``.
+"""
+from __future__ import annotations
+
+import copy
+import hashlib
+import html
+import io
+import itertools
+import json
+import os
+import sys
+import time
+from pathlib import Path
+from typing import Any, Literal, Optional, Union
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field
+
+from harness.atomic import write_json_atomic, write_text_atomic
+from harness.case import EngineName, ObservableName
+from harness.caseio import CaseError, Problem, parse_case, parse_yaml, validate_model
+
+Scalar = Union[float, int, str, bool]
+DEFAULT_TOLERANCES = {
+    "solid_fraction": [0.002, 0.005], "coordination": [0.05, 0.1],
+    "coordination_nonrattler": [0.05, 0.1], "friction_coefficient": [0.01, 0.02],
+    "flatness_short": [0.2, 0.5], "flatness_long": [0.2, 0.5],
+    "spectral_exponent": [0.05, 0.1], "diffusion_exponent": [0.02, 0.05],
+    "diffusion_exponent_single": [0.02, 0.05],
+}
+
+
+class SweepSpec(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+
+    name: str = Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$", description="Sweep name.")
+    description: str = Field("", max_length=5000)
+    base: str = Field(min_length=1, description="Base case file, relative to the sweep file.")
+    engines: list[EngineName] = Field(default_factory=lambda: ["reference"], min_length=1,
+                                      description="Engines every point runs on (unless an 'engine' axis).")
+    axes: dict[str, list[Scalar]] = Field(min_length=1, description="Dotted case field -> values.")
+    combine: Literal["grid", "zip"] = Field("grid", description="All combinations, or axes side by side.")
+    observables: list[ObservableName] = Field(
+        default_factory=lambda: ["solid_fraction", "coordination", "friction_coefficient",
+                                 "flatness_short", "spectral_exponent", "diffusion_exponent"])
+    tolerances: dict[ObservableName, list[float]] = Field(
+        default_factory=dict, description="Absolute tolerances per observable (defaults per observable).")
+    reference: Optional[dict[str, Scalar]] = Field(
+        None, description="Axis values of the most accurate point (default: the costliest point).")
+
+
+# ------------------------------------------------------------------------------------ points
+def _set(d: dict, dotted: str, value: Any) -> None:
+    keys = dotted.split(".")
+    cur = d
+    for k in keys[:-1]:
+        if k not in cur or not isinstance(cur[k], dict):
+            cur[k] = {}
+        cur = cur[k]
+    cur[keys[-1]] = value
+
+
+def _get(d: dict, dotted: str, default: Any = None) -> Any:
+    cur = d
+    for k in dotted.split("."):
+        if not isinstance(cur, dict) or k not in cur:
+            return default
+        cur = cur[k]
+    return cur
+
+
+def point_case(base: dict, settings: dict[str, Scalar], sweep: str, engines: list[str]) -> dict:
+    """The case dict of one point (its ``engines`` are the point's engine axis value or ``engines``)."""
+    d = copy.deepcopy(base)
+    d["engines"] = [settings["engine"]] if "engine" in settings else list(engines)
+    for axis, value in settings.items():
+        if axis == "engine":
+            continue
+        elif axis == "stiffness_number":
+            # kn of two mean discs is E r_mean: E = (kn/P0) P0 / r_mean
+            diam = _get(d, "packing.diameter", {}) or {}
+            r_mean = 0.25 * (float(diam.get("d_min", 1.0)) + float(diam.get("d_max", 3.0)))
+            _set(d, "material.young", float(value) * float(_get(d, "protocol.pressure")) / r_mean)
+        else:
+            _set(d, axis, value)
+    canon = json.dumps({k: v for k, v in d.items() if k not in ("name", "description")}, sort_keys=True)
+    digest = hashlib.sha256(canon.encode()).hexdigest()[:10]
+    d["name"] = f"{sweep}-{digest}"
+    d["description"] = "sweep point: " + ", ".join(f"{k}={v}" for k, v in settings.items())
+    d["tier"] = d.get("tier", "validation")
+    d["checks"] = {}
+    return d
+
+
+def grid(spec: SweepSpec) -> list[dict[str, Scalar]]:
+    names = list(spec.axes)
+    if spec.combine == "zip":
+        lengths = {len(v) for v in spec.axes.values()}
+        if len(lengths) != 1:
+            raise ValueError("combine: zip needs axes of equal length")
+        return [dict(zip(names, vals)) for vals in zip(*spec.axes.values())]
+    return [dict(zip(names, vals)) for vals in itertools.product(*spec.axes.values())]
+
+
+def run_point(case_text: str, fname: str, engine: str, out: str) -> dict:
+    """Run (or reuse) one point; returns the slim result (picklable, for pools and dask)."""
+    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+    from harness.compare import cached_summary
+    from harness.engines import EngineError, run_engine
+
+    loaded = parse_case(case_text, fname)
+    t0 = time.perf_counter()
+    summary = cached_summary(loaded, engine, Path(out))
+    cached = summary is not None
+    if summary is None:
+        try:
+            summary = run_engine(loaded, engine, Path(out))
+        except EngineError as exc:
+            return {"case": loaded.case.name, "engine": engine, "error": str(exc),
+                    "wall_time_s": time.perf_counter() - t0}
+    obs = {k: {"value": v.get("value"), "stderr": v.get("stderr")}
+           for k, v in summary.get("observables", {}).items() if isinstance(v, dict) and "value" in v}
+    return {"case": loaded.case.name, "engine": engine, "cached": cached, "observables": obs,
+            "wall_time_s": summary.get("wall_time_s"), "steps": summary.get("steps"),
+            "n_particles": summary.get("n_particles"),
+            "particle_steps": (summary.get("steps") or 0) * (summary.get("n_particles") or 0),
+            "ns_per_particle_step": summary.get("ns_per_particle_step"),
+            "engine_version": summary.get("engine_version")}
+
+
+def _execute(tasks: list[tuple], scheduler: Optional[str], workers: Optional[int], log) -> list[dict]:
+    if scheduler:
+        from dask.distributed import Client
+
+        with Client(scheduler) as client:
+            futures = client.map(lambda t: run_point(*t), tasks, pure=False)
+            return client.gather(futures)
+    n = max(1, min(len(tasks), workers or (os.cpu_count() or 1)))
+    if n == 1:
+        out = []
+        for k, t in enumerate(tasks):
+            out.append(run_point(*t))
+            log(f"  point {k + 1}/{len(tasks)}: {out[-1]['case']} ({out[-1]['engine']})")
+        return out
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    os.environ["NUMBA_NUM_THREADS"] = "1"
+    with ProcessPoolExecutor(max_workers=n, mp_context=mp.get_context("spawn")) as pool:
+        futs = [pool.submit(run_point, *t) for t in tasks]
+        out = []
+        for k, f in enumerate(futs):
+            out.append(f.result())
+            log(f"  point {k + 1}/{len(tasks)}: {out[-1]['case']} ({out[-1]['engine']})")
+        return out
+
+
+# ---------------------------------------------------------------------------------- analysis
+def _pareto(costs: list[float], errors: list[float]) -> list[bool]:
+    """Points not dominated (no other point is both cheaper-or-equal and more accurate)."""
+    out = []
+    for i, (c, e) in enumerate(zip(costs, errors)):
+        dominated = any((c2 <= c and e2 <= e) and (c2 < c or e2 < e)
+                        for j, (c2, e2) in enumerate(zip(costs, errors)) if j != i)
+        out.append(not dominated)
+    return out
+
+
+def analyse(spec: SweepSpec, points: list[dict]) -> dict:
+    ok = [p for p in points if "error" not in p]
+    if not ok:
+        return {"reference_point": None, "fronts": {}, "recommendations": []}
+    if spec.reference:
+        ref = next((p for p in ok if all(p["settings"].get(k) == v for k, v in spec.reference.items())), None)
+        if ref is None:
+            raise ValueError(f"sweep {spec.name}: no point has the reference settings {spec.reference}")
+    else:
+        ref = max(ok, key=lambda p: p["particle_steps"])
+    fronts: dict[str, list] = {}
+    recs = []
+    for obs in spec.observables:
+        rv = ref["observables"].get(obs, {})
+        if rv.get("value") is None:
+            continue
+        rows = []
+        for p in ok:
+            v = p["observables"].get(obs, {})
+            if v.get("value") is None:
+                p.setdefault("errors", {})[obs] = None
+                continue
+            err = abs(v["value"] - rv["value"])
+            p.setdefault("errors", {})[obs] = err
+            rows.append((p, err))
+        costs = [p["particle_steps"] for p, _ in rows]
+        flags = _pareto(costs, [e for _, e in rows])
+        fronts[obs] = [{"case": p["case"], "engine": p["engine"], "particle_steps": p["particle_steps"],
+                        "wall_time_s": p["wall_time_s"], "error": e, "pareto": f,
+                        "settings": p["settings"]} for (p, e), f in zip(rows, flags)]
+        for tol in spec.tolerances.get(obs, DEFAULT_TOLERANCES.get(obs, [])):
+            good = [(p, e) for p, e in rows if e <= tol]
+            best = min(good, key=lambda pe: pe[0]["particle_steps"]) if good else None
+            recs.append({"observable": obs, "tolerance": tol, "converged_value": rv["value"],
+                         "cheapest": None if best is None else {
+                             "case": best[0]["case"], "engine": best[0]["engine"],
+                             "settings": best[0]["settings"], "error": best[1],
+                             "particle_steps": best[0]["particle_steps"],
+                             "wall_time_s": best[0]["wall_time_s"],
+                             "cost_relative_to_reference": best[0]["particle_steps"] / ref["particle_steps"]}})
+    return {"reference_point": {"case": ref["case"], "engine": ref["engine"], "settings": ref["settings"]},
+            "fronts": fronts, "recommendations": recs}
+
+
+# ------------------------------------------------------------------------------------ output
+def _figure_svg(front: list[dict], obs: str) -> str:
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(5.0, 3.4))
+    ax = fig.add_subplot()
+    xs = [r["particle_steps"] for r in front]
+    ys = [max(r["error"], 1e-16) for r in front]
+    ax.scatter(xs, ys, s=18, c=["C3" if r["pareto"] else "C0" for r in front])
+    fr = sorted((r for r in front if r["pareto"]), key=lambda r: r["particle_steps"])
+    ax.plot([r["particle_steps"] for r in fr], [max(r["error"], 1e-16) for r in fr], "C3-", lw=1,
+            label="Pareto front")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("cost (particle-steps)")
+    ax.set_ylabel(f"|{obs} - converged|")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    buf = io.StringIO()
+    fig.savefig(buf, format="svg")
+    text = buf.getvalue()
+    return text[text.index("<svg"):]
+
+
+def sweep_report(result: dict) -> str:
+    esc = html.escape
+    parts = [f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>sweep {esc(result['name'])}</title>"
+             "<style>body{font-family:sans-serif;margin:2em;max-width:1100px}table{border-collapse:collapse}"
+             "td,th{border:1px solid #999;padding:3px 6px;font-size:13px}.pass{background:#dfd}"
+             ".fail{background:#fdd}figure{display:inline-block;margin:6px}</style></head><body>",
+             f"<h1>Sweep {esc(result['name'])}</h1><p>{esc(result.get('description', ''))}</p>",
+             f"<p>Base case: {esc(result['base'])}; {len(result['points'])} points; "
+             f"reference (most accurate) point: {esc(json.dumps(result['analysis']['reference_point']))}</p>",
+             "<h2>Cheapest settings within each tolerance of the converged value</h2><table><tr>"
+             "<th>observable</th><th>tolerance</th><th>converged</th><th>cheapest settings</th>"
+             "<th>error</th><th>cost / reference</th></tr>"]
+    for r in result["analysis"]["recommendations"]:
+        c = r["cheapest"]
+        if c is None:
+            parts.append(f"<tr class='fail'><td>{esc(r['observable'])}</td><td>{r['tolerance']:g}</td>"
+                         f"<td>{r['converged_value']:.4g}</td><td colspan='3'>none within tolerance</td></tr>")
+        else:
+            parts.append(f"<tr class='pass'><td>{esc(r['observable'])}</td><td>{r['tolerance']:g}</td>"
+                         f"<td>{r['converged_value']:.4g}</td><td>{esc(json.dumps(c['settings']))}</td>"
+                         f"<td>{c['error']:.3g}</td><td>{c['cost_relative_to_reference']:.3g}</td></tr>")
+    parts.append("</table><h2>Cost against error (Pareto fronts in red)</h2>")
+    for obs, front in result["analysis"]["fronts"].items():
+        parts.append(f"<figure id='front-{esc(obs)}'>{_figure_svg(front, obs)}<figcaption>{esc(obs)}</figcaption></figure>")
+    parts.append("<h2>Points</h2><table><tr><th>settings</th><th>engine</th><th>particle-steps</th>"
+                 "<th>wall s</th>" + "".join(f"<th>{esc(o)}</th>" for o in result["observables"]) + "</tr>")
+    for p in result["points"]:
+        if "error" in p:
+            parts.append(f"<tr class='fail'><td>{esc(json.dumps(p['settings']))}</td><td>{esc(p['engine'])}</td>"
+                         f"<td colspan='{2 + len(result['observables'])}'>{esc(p['error'])}</td></tr>")
+            continue
+        cells = []
+        for o in result["observables"]:
+            v = p["observables"].get(o, {})
+            cells.append("<td>-</td>" if v.get("value") is None else
+                         f"<td>{v['value']:.4g}" + (f" &plusmn; {v['stderr']:.2g}" if v.get("stderr") is not None else "") + "</td>")
+        parts.append(f"<tr><td>{esc(json.dumps(p['settings']))}</td><td>{esc(p['engine'])}</td>"
+                     f"<td>{p['particle_steps']:.3g}</td><td>{(p['wall_time_s'] or 0):.1f}</td>{''.join(cells)}</tr>")
+    parts.append("</table></body></html>")
+    return "\n".join(parts)
+
+
+def load_sweep(path: Union[str, Path]) -> tuple[SweepSpec, dict]:
+    """The validated sweep and its base case as a dict; raises CaseError (FILE:LINE messages)."""
+    path = Path(path)
+    fname = str(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise CaseError([Problem(fname, 1, "(file)", f"cannot read: {exc.strerror}")]) from None
+    data, lines = parse_yaml(text, fname)
+    spec = validate_model(SweepSpec, data, lines, fname)
+    base_path = (path.parent / spec.base).resolve()
+    base_text = base_path.read_text() if base_path.exists() else None
+    if base_text is None:
+        raise CaseError([Problem(fname, lines.line_of(("base",)), "base", f"no case file at {base_path}")])
+    base, _ = parse_yaml(base_text, str(base_path))
+    parse_case(base_text, str(base_path))  # the base itself must be valid
+    problems = []
+    for k, settings in enumerate(grid(spec)):
+        d = point_case(base, settings, spec.name, spec.engines)
+        try:
+            parse_case(yaml.safe_dump(d, sort_keys=False), f"{fname}#point{k}")
+        except CaseError as exc:
+            for p in exc.problems:
+                axis = p.path if p.path in spec.axes else None
+                where = ("axes", axis) if axis else ("axes",)
+                problems.append(Problem(fname, lines.line_of(where), f"axes.{axis}" if axis else "axes",
+                                        f"point {k} {settings}: {p.path}: {p.message}"))
+    if problems:
+        raise CaseError(problems)
+    return spec, base
+
+
+def run_sweep(path: Union[str, Path], out: Path, *, scheduler: Optional[str] = None,
+              workers: Optional[int] = None, log=print) -> dict:
+    spec, base = load_sweep(path)
+    sweep_dir = Path(out) / "sweeps" / spec.name
+    tasks, meta = [], []
+    for settings in grid(spec):
+        d = point_case(base, settings, spec.name, spec.engines)
+        text = yaml.safe_dump(d, sort_keys=False)
+        for engine in d["engines"]:
+            tasks.append((text, f"{d['name']}.yaml", engine, str(sweep_dir)))
+            meta.append(settings)
+    log(f"sweep {spec.name}: {len(tasks)} runs into {sweep_dir}")
+    t0 = time.perf_counter()
+    results = _execute(tasks, scheduler, workers, log)
+    for r, settings in zip(results, meta):
+        r["settings"] = settings
+    result = {"schema": "harness.sweep/1", "name": spec.name, "description": spec.description,
+              "base": spec.base, "axes": spec.axes, "observables": list(spec.observables),
+              "points": results, "wall_time_s": time.perf_counter() - t0,
+              "scheduler": scheduler or f"local pool ({workers or os.cpu_count()} workers)"}
+    result["analysis"] = analyse(spec, results)
+    write_json_atomic(sweep_dir / "sweep.json", result)
+    write_text_atomic(sweep_dir / "report.html", sweep_report(result))
+    return result
+
+
+def sweep_cli(args) -> int:
+    try:
+        result = run_sweep(args.sweep, Path(args.out), scheduler=args.scheduler, workers=args.workers)
+    except CaseError as exc:
+        for p in exc.problems:
+            print(p, file=sys.stderr)
+        return 2
+    failed = [p for p in result["points"] if "error" in p]
+    for r in result["analysis"]["recommendations"]:
+        c = r["cheapest"]
+        where = "none within tolerance" if c is None else (
+            f"{json.dumps(c['settings'])} (error {c['error']:.3g}, cost x{c['cost_relative_to_reference']:.3g})")
+        print(f"{r['observable']:>24s} within {r['tolerance']:<6g}: {where}")
+    print(f"sweep {result['name']}: {len(result['points'])} runs, {len(failed)} failed, "
+          f"{result['wall_time_s']:.0f} s -> {Path(args.out) / 'sweeps' / result['name']}")
+    return 1 if failed else 0

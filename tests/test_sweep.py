@@ -1,0 +1,89 @@
+"""Sweeps: points keyed by content hash (reruns are cache hits), local pool and dask give the
+same results, Pareto fronts and recommendations, clear errors for bad sweep files."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from harness.caseio import CaseError
+from harness.sweep import _pareto, load_sweep, run_sweep
+
+ROOT = Path(__file__).resolve().parent.parent
+
+SWEEP = """\
+name: tiny
+base: {base}
+engines: [reference]
+axes:
+  packing.n_particles: [120]
+  protocol.shear.strain: [0.03, 0.06]
+observables: [solid_fraction, coordination]
+tolerances:
+  solid_fraction: [0.001, 1.0]
+"""
+
+
+@pytest.fixture
+def sweep_file(tmp_path):
+    p = tmp_path / "tiny.yaml"
+    p.write_text(SWEEP.format(base=ROOT / "cases" / "ci_small.yaml"))
+    return p
+
+
+def _values(result):
+    return sorted((p["settings"]["protocol.shear.strain"], json.dumps(p["observables"], sort_keys=True))
+                  for p in result["points"])
+
+
+@pytest.mark.slow
+def test_local_pool_and_dask_agree_and_reruns_are_cache_hits(sweep_file, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    local = run_sweep(sweep_file, tmp_path / "local", workers=2, log=lambda *a: None)
+    assert len(local["points"]) == 2 and not any("error" in p for p in local["points"])
+    assert not any(p["cached"] for p in local["points"])
+    again = run_sweep(sweep_file, tmp_path / "local", workers=1, log=lambda *a: None)
+    assert all(p["cached"] for p in again["points"])
+    assert _values(again) == _values(local)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        remote = run_sweep(sweep_file, tmp_path / "dask", scheduler=cluster.scheduler_address,
+                           log=lambda *a: None)
+    assert _values(remote) == _values(local)  # bitwise: the serial engine is deterministic
+    rec = {(r["observable"], r["tolerance"]): r for r in local["analysis"]["recommendations"]}
+    assert rec[("solid_fraction", 1.0)]["cheapest"]["settings"]["protocol.shear.strain"] == 0.03
+    assert local["analysis"]["reference_point"]["settings"]["protocol.shear.strain"] == 0.06
+    saved = json.loads((tmp_path / "local" / "sweeps" / "tiny" / "sweep.json").read_text())
+    assert saved["schema"] == "harness.sweep/1"
+    assert "<svg" in (tmp_path / "local" / "sweeps" / "tiny" / "report.html").read_text()
+
+
+def test_pareto_front():
+    costs = [1, 2, 3, 4, 5]
+    errors = [5.0, 3.0, 4.0, 1.0, 1.0]
+    assert _pareto(costs, errors) == [True, True, False, True, False]
+
+
+def test_bad_axis_value_points_at_the_axes_line(tmp_path):
+    p = tmp_path / "bad.yaml"
+    p.write_text(SWEEP.format(base=ROOT / "cases" / "ci_small.yaml").replace("[0.03, 0.06]", "[0.03, -1.0]"))
+    with pytest.raises(CaseError) as info:
+        load_sweep(p)
+    [problem] = info.value.problems
+    assert problem.line == 6 and problem.path == "axes.protocol.shear.strain"
+    assert "protocol.shear.strain" in problem.message and "> 0" in problem.message
+
+
+def test_unknown_sweep_key(tmp_path):
+    p = tmp_path / "bad.yaml"
+    p.write_text(SWEEP.format(base=ROOT / "cases" / "ci_small.yaml") + "colour: red\n")
+    with pytest.raises(CaseError) as info:
+        load_sweep(p)
+    assert str(info.value.problems[0]).startswith(f"{p}:10: colour: unknown key")
+
+
+def test_shipped_sweeps_are_valid():
+    for path in sorted((ROOT / "cases" / "sweeps").glob("*.yaml")):
+        spec, base = load_sweep(path)
+        assert spec.name == path.stem
