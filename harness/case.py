@@ -30,6 +30,7 @@ ObservableName = Literal[
     "coordination_nonrattler",
     "flatness_short",
     "flatness_long",
+    "flatness_step",
     "spectral_exponent",
     "diffusion_exponent",
     "diffusion_exponent_single",
@@ -246,7 +247,8 @@ class Analysis(_Model):
     tau_max: PositiveFloat = Field(1.0, description="Largest time window [strain].")
     n_tau: int = Field(20, ge=2, le=200, description="Number of log-spaced windows [-].")
     flatness_short_tau: Optional[PositiveFloat] = Field(
-        None, description="Window of the 'flatness_short' check [strain]; None: the smallest.")
+        None, description="Window of the 'flatness_short' check [strain]; None: one time step "
+                          "(the one-step fluctuating velocities; the paper's finest resolution).")
     flatness_long_tau: PositiveFloat = Field(0.2, description="Window of the 'flatness_long' check [strain].")
     spectrum_grid: PositiveFloat = Field(0.5, description="Grid spacing of the velocity field [mean diameters].")
     spectrum_k_min: Optional[PositiveFloat] = Field(None, description="Fit range start [1/D]; None: D/L.")

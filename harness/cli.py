@@ -89,7 +89,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     from harness.report import write_reports
 
     root = Path(__file__).resolve().parent.parent
-    out = Path(args.out)
+    out = Path(args.out) / "demo"  # reports/demo/index.html, the case under reports/demo/demo/
     rc = compare_case_cli(str(root / "cases" / "demo.yaml"), out)
     if rc == EXIT_BAD:
         return rc

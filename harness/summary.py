@@ -32,6 +32,7 @@ import numpy as np
 
 from harness.atomic import write_json_atomic
 from harness.case import Analysis as AnalysisSettings
+from harness.observables.step_flatness import StepFlatness
 from harness.stats import JACKKNIFE, Estimate
 
 SCHEMA = "harness.summary/1"
@@ -111,6 +112,8 @@ def analyse_trajectory(traj, settings: Optional[AnalysisSettings] = None,
                                n_blocks=nb, nonaffine=na).compute(traj)
     clock.lap("tracer_velocities")
     notes += [f"tracer velocities: {n}" for n in tracers.notes]
+    step_flat = StepFlatness(nb, steady).compute(traj)
+    clock.lap("step_flatness")
     fit_lo = a.diffusion_tau_min if a.diffusion_tau_min is not None else a.tau_min
     fit_hi = a.diffusion_tau_max if a.diffusion_tau_max is not None else a.tau_max
     pairs = PairDispersion(a.tau_min, a.tau_max, a.n_tau, fit_lo, fit_hi, nb,
@@ -160,6 +163,14 @@ def analyse_trajectory(traj, settings: Optional[AnalysisSettings] = None,
         "diffusion_exponent": alpha_dict(pairs),
         "diffusion_exponent_single": alpha_dict(single),
     }
+    step = _est_dict(step_flat.flatness)
+    step.update({"tau": step_flat.tau, "x": step_flat.flatness_x.value, "y": step_flat.flatness_y.value,
+                 "x_stderr": step_flat.flatness_x.stderr, "y_stderr": step_flat.flatness_y.stderr,
+                 "source": step_flat.source, "window": "one time step"})
+    observables["flatness_step"] = step
+    if a.flatness_short_tau is None:
+        # the paper's finest resolution is one time step (tau = 1e-7): so is ours by default
+        observables["flatness_short"] = dict(step)
     for key in ("flatness_short", "flatness_long"):
         observables[key].setdefault("tau", None)
 
@@ -172,7 +183,8 @@ def analyse_trajectory(traj, settings: Optional[AnalysisSettings] = None,
             return {"reason": f"window {tau} not available", "tau": tau}
         return {"tau": float(tracers.tau[i]), "v_over_rms": tracers.pdf_centers,
                 "x": tracers.pdf[i, :, 0], "y": tracers.pdf[i, :, 1],
-                "v_rms": tracers.v_rms[i]}
+                "v_rms": tracers.v_rms[i], "flatness_y": float(tracers.flatness["y"][i]),
+                "flatness_y_stderr": float(tracers.flatness_stderr["y"][i])}
 
     def disp_curve(disp) -> dict:
         return {"tau": disp.tau, "x": disp.lam[:, 0], "y": disp.lam[:, 1],

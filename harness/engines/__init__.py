@@ -72,7 +72,10 @@ def run_engine(loaded: LoadedCase, engine: str, out: Path, *, resume: bool = Fal
     else:
         raise EngineError(f"unknown engine '{engine}' (reference, yade)")
     summary = build_summary(info.trajectory, loaded, info)
+    from harness.bench import machine
+
     summary["case_hash"] = loaded.hash
     summary["run_extra"] = info.extra
+    summary["machine"] = machine()
     write_summary(rdir / "summary.json", summary)
     return summary
