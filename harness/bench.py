@@ -81,7 +81,8 @@ def sheared_packing(n: int):
 
 
 def _memory_bytes(sim) -> int:
-    names = list(sim._STATE) + list(sim._SLOTS) + ["inc", "radius", "mass", "inertia", "alt_i", "alt_j",
+    names = list(sim._STATE) + list(sim._SLOTS) + ["out_f", "out_t", "out_s", "row_ptr", "jinc_ptr",
+                                                   "jinc", "radius", "mass", "inertia", "alt_i", "alt_j",
                                                    "alt_c", "alt_act", "alt_nold", "alt_fs", "alt_knks"]
     return int(sum(getattr(sim, k).nbytes for k in names))
 

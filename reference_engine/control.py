@@ -1,4 +1,5 @@
-"""Stress and the strain-rate servo of yade_notes 7.1, run after the force loop of a step.
+"""Stress and the strain-rate servo of yade_notes 7.1, run after the force loop of a step (the
+stress sums themselves are taken inside the force loop, contact.pair_forces).
 
 The stress is YADE's ``utils.getStress()*Lz``: ``sum (Fn + Fs) (x_i - x_j - H c)^T / det3 * Lz``
 with ``det3 = H00 (H11 Lz)`` (Eigen's 3x3 determinant of the block-diagonal cell), tension > 0.
@@ -19,29 +20,11 @@ MODE_ISO = 1     # isotropic servo (compaction)
 MODE_SHEAR = 2   # simple shear with the sigma_yy servo
 
 
-@njit(cache=True)
-def stress_sum(m, pi, pj, cimg, active, pos, H, out_fn, fs, lz, out):
-    """2D stress tensor of the current contacts into ``out`` (2x2)."""
-    s00 = 0.0
-    s01 = 0.0
-    s10 = 0.0
-    s11 = 0.0
-    for s in range(m):
-        if active[s] == 0:
-            continue
-        i = pi[s]
-        j = pj[s]
-        cx = float(cimg[s, 0])
-        cy = float(cimg[s, 1])
-        bx = (pos[i, 0] - pos[j, 0]) - (H[0, 0] * cx + H[0, 1] * cy)
-        by = (pos[i, 1] - pos[j, 1]) - (H[1, 0] * cx + H[1, 1] * cy)
-        fx = out_fn[s, 0] + fs[s, 0]
-        fy = out_fn[s, 1] + fs[s, 1]
-        s00 += fx * bx
-        s01 += fx * by
-        s10 += fy * bx
-        s11 += fy * by
-    vol = H[0, 0] * (H[1, 1] * lz) - H[1, 0] * (H[0, 1] * lz)
+@njit(cache=True, inline="always")
+def stress_from_sums(s00, s01, s10, s11, h00, h01, h10, h11, lz, out):
+    """2D stress tensor into ``out`` (2x2) from the contact sums ``s_ab = sum (Fn + Fs)_a b_b``
+    (b = x_i - x_j - H c), summed in slot order by :func:`reference_engine.contact.pair_forces`."""
+    vol = h00 * (h11 * lz) - h10 * (h01 * lz)
     out[0, 0] = (s00 / vol) * lz
     out[0, 1] = (s01 / vol) * lz
     out[1, 0] = (s10 / vol) * lz

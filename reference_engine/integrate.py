@@ -16,7 +16,11 @@ the part of x_{n+1} - x_n that the affine map (I + dt L) of this step does not e
 """
 from __future__ import annotations
 
-from numba import njit, prange
+from numba import literally, njit, prange
+
+# Threaded flavours sum each body's slot forces here (kernels._flavour rebinds it per flavour:
+# a compile-time constant, so the serial loop has no inner loop and vectorises).
+GATHER = False
 
 
 @njit(cache=True, inline="always")
@@ -31,50 +35,101 @@ def sgn(x):
 
 def newton_update(n, pos, vel, omega, force, torque, mass, inertia, lp00, lp01, lp10, lp11,
                   l00, l01, l10, l11, d_omega, dt, lam, nonaffine, vfluct, damped, frictional,
-                  track_nonaffine):
-    """Advance every body by one step; returns how many have a non-finite new state.
+                  track_nonaffine, xref, a00, a01, a10, a11, thr2, row_ptr, jinc_ptr, jinc, out_f,
+                  out_t, nchunks):
+    """Advance every body by one step; returns (how many have a non-finite new state, how many
+    moved further than sqrt(thr2) from the affine image ``A xref`` of their position at the last
+    list build: the next step's :func:`reference_engine.partition.count_beyond`, fused here).
 
-    ``lp`` is the previous velocity gradient, ``l`` the one set this step.
+    ``lp`` is the previous velocity gradient, ``l`` the one set this step. The [n, 2] arrays
+    (pos, vel, force, nonaffine, vfluct, xref; out_f and out_t [m, 2]) come as flat views, x at
+    2k and y at 2k + 1: with a constant stride LLVM vectorises the serial loop (~2.5x; with
+    ``a[k, 0]`` the stride is a run-time shape). With ``GATHER`` (threaded flavours) each body
+    first sums the slot forces of :func:`reference_engine.contact.pair_forces` in ascending slot
+    order: its slots as j, then its row (:func:`reference_engine.partition.build_incidence`);
+    each thread gathers its chunk of bodies in a loop of its own and then updates them (one
+    loop over gather and update measured 2x slower: it does not vectorise).
+    The flags are compile-time (``literally``): with run-time flags the loop measured 2x slower.
     """
+    literally(damped)
+    literally(frictional)
+    literally(track_nonaffine)
     nbad = 0
+    nfar = 0
     half = 0.5 * dt
-    for k in prange(n):
-        x = pos[k, 0]
-        y = pos[k, 1]
-        vx = vel[k, 0]
-        vy = vel[k, 1]
-        m = mass[k]
-        ax = force[k, 0] / m
-        ay = force[k, 1] / m
-        if damped:
-            vfx = vx - (lp00 * x + lp01 * y)
-            vfy = vy - (lp10 * x + lp11 * y)
-            ax = ax * (1.0 - lam * sgn(ax * (vfx + half * ax)))
-            ay = ay * (1.0 - lam * sgn(ay * (vfy + half * ay)))
-        ax = ax + (lp00 * vx + lp01 * vy)
-        ay = ay + (lp10 * vx + lp11 * vy)
-        vx = vx + dt * ax
-        vy = vy + dt * ay
-        w = omega[k]
-        if frictional:
-            al = torque[k] / inertia[k]
+    # Threaded: one chunk of bodies per thread (``nchunks``), gathered first in a loop of its own,
+    # so that the update loop still vectorises. Serial: one chunk, nothing to gather.
+    if not GATHER:
+        nchunks = 1
+    for c in prange(nchunks):
+        lo = c * n // nchunks
+        hi = (c + 1) * n // nchunks
+        if GATHER:
+            for k in range(lo, hi):
+                # ForceResetter + addForce, in ascending slot order
+                fx = 0.0
+                fy = 0.0
+                t = 0.0
+                for e in range(jinc_ptr[k], jinc_ptr[k + 1]):
+                    s = jinc[e]
+                    fx -= out_f[2 * s]
+                    fy -= out_f[2 * s + 1]
+                    if frictional:
+                        t += out_t[2 * s + 1]
+                for s in range(row_ptr[k], row_ptr[k + 1]):
+                    fx += out_f[2 * s]
+                    fy += out_f[2 * s + 1]
+                    if frictional:
+                        t += out_t[2 * s]
+                force[2 * k] = fx
+                force[2 * k + 1] = fy
+                torque[k] = t
+        for k in range(lo, hi):
+            fx = force[2 * k]
+            fy = force[2 * k + 1]
+            t = torque[k]
+            x = pos[2 * k]
+            y = pos[2 * k + 1]
+            vx = vel[2 * k]
+            vy = vel[2 * k + 1]
+            m = mass[k]
+            ax = fx / m
+            ay = fy / m
             if damped:
-                al = al * (1.0 - lam * sgn(al * (w + half * al)))
-            w = w + dt * al
-        vx = vx + ((l00 - lp00) * x + (l01 - lp01) * y)
-        vy = vy + ((l10 - lp10) * x + (l11 - lp11) * y)
-        vel[k, 0] = vx
-        vel[k, 1] = vy
-        pos[k, 0] = x + vx * dt
-        pos[k, 1] = y + vy * dt
-        omega[k] = w + d_omega
-        if track_nonaffine:
-            fx = vx - (l00 * x + l01 * y)
-            fy = vy - (l10 * x + l11 * y)
-            vfluct[k, 0] = fx
-            vfluct[k, 1] = fy
-            nonaffine[k, 0] += dt * fx
-            nonaffine[k, 1] += dt * fy
-        # Finite-ness test without a float reduction (so the loop vectorises).
-        nbad += 0 if (abs(vx) < 1e300 and abs(vy) < 1e300 and abs(w) < 1e300) else 1
-    return nbad
+                vfx = vx - (lp00 * x + lp01 * y)
+                vfy = vy - (lp10 * x + lp11 * y)
+                ax = ax * (1.0 - lam * sgn(ax * (vfx + half * ax)))
+                ay = ay * (1.0 - lam * sgn(ay * (vfy + half * ay)))
+            ax = ax + (lp00 * vx + lp01 * vy)
+            ay = ay + (lp10 * vx + lp11 * vy)
+            vx = vx + dt * ax
+            vy = vy + dt * ay
+            w = omega[k]
+            if frictional:
+                al = t / inertia[k]
+                if damped:
+                    al = al * (1.0 - lam * sgn(al * (w + half * al)))
+                w = w + dt * al
+            vx = vx + ((l00 - lp00) * x + (l01 - lp01) * y)
+            vy = vy + ((l10 - lp10) * x + (l11 - lp11) * y)
+            px = x + vx * dt
+            py = y + vy * dt
+            vel[2 * k] = vx
+            vel[2 * k + 1] = vy
+            pos[2 * k] = px
+            pos[2 * k + 1] = py
+            omega[k] = w + d_omega
+            if track_nonaffine:
+                fx = vx - (l00 * x + l01 * y)
+                fy = vy - (l10 * x + l11 * y)
+                vfluct[2 * k] = fx
+                vfluct[2 * k + 1] = fy
+                nonaffine[2 * k] += dt * fx
+                nonaffine[2 * k + 1] += dt * fy
+            # Finite-ness test without a float reduction (so the loop vectorises).
+            nbad += 0 if (abs(vx) < 1e300 and abs(vy) < 1e300 and abs(w) < 1e300) else 1
+            # partition.count_beyond's test of the new position, same expression
+            ex = px - (a00 * xref[2 * k] + a01 * xref[2 * k + 1])
+            ey = py - (a10 * xref[2 * k] + a11 * xref[2 * k + 1])
+            nfar += 1 if ex * ex + ey * ey >= thr2 else 0
+    return nbad, nfar

@@ -127,10 +127,22 @@ def build_pairs(pos, radius, H, skin, r_max, out_pi, out_pj, out_c):
     for k in range(n):
         members[fill[bin_of[k]]] = k
         fill[bin_of[k]] += 1
+    # The pair test and the row sort are written out here: helpers taking the arrays leave NRT
+    # reference counting in the loop (the build measured 3-4x slower that way).
+    cap = out_pi.shape[0]
+    h00 = H[0, 0]
+    h01 = H[0, 1]
+    h10 = H[1, 0]
+    h11 = H[1, 1]
     for i in range(n):
         start = m
         bi0 = bin_of[i] // nb1
         bi1 = bin_of[i] % nb1
+        xi = pos[i, 0]
+        yi = pos[i, 1]
+        ri = radius[i]
+        gi0 = img[i, 0]
+        gi1 = img[i, 1]
         for db0 in range(-1, 2):
             b0 = bi0 + db0
             w0s = 0
@@ -154,11 +166,34 @@ def build_pairs(pos, radius, H, skin, r_max, out_pi, out_pj, out_c):
                     j = members[q]
                     if j <= i:
                         continue
-                    c0 = w0s + img[i, 0] - img[j, 0]
-                    c1 = w1s + img[i, 1] - img[j, 1]
-                    m = _try_pair(i, j, c0, c1, pos, radius, H, skin, out_pi, out_pj, out_c, m)
-        if m <= out_pi.shape[0]:
-            _sort_row(out_pi, out_pj, out_c, start, m)
+                    c0 = w0s + gi0 - img[j, 0]
+                    c1 = w1s + gi1 - img[j, 1]
+                    # as _try_pair
+                    dx = (pos[j, 0] + (h00 * c0 + h01 * c1)) - xi
+                    dy = (pos[j, 1] + (h10 * c0 + h11 * c1)) - yi
+                    cut_ij = ri + radius[j] + skin
+                    if dx * dx + dy * dy < cut_ij * cut_ij:
+                        if m < cap:
+                            out_pi[m] = i
+                            out_pj[m] = j
+                            out_c[m, 0] = c0
+                            out_c[m, 1] = c1
+                        m += 1
+        if m <= cap:
+            # as _sort_row: insertion sort of the row by j (rows hold ~5-10 pairs)
+            for a in range(start + 1, m):
+                pj = out_pj[a]
+                a0 = out_c[a, 0]
+                a1 = out_c[a, 1]
+                t = a - 1
+                while t >= start and out_pj[t] > pj:
+                    out_pj[t + 1] = out_pj[t]
+                    out_c[t + 1, 0] = out_c[t, 0]
+                    out_c[t + 1, 1] = out_c[t, 1]
+                    t -= 1
+                out_pj[t + 1] = pj
+                out_c[t + 1, 0] = a0
+                out_c[t + 1, 1] = a1
     return m
 
 
@@ -197,26 +232,27 @@ def transfer_history(m_old, pi, pj, c, active, nold, fs, knks,
 
 
 @njit(cache=True)
-def build_incidence(n, m, pi, pj, inc_ptr, inc):
-    """Per-particle list of its slots in ascending slot order, 2*slot (as i) or 2*slot+1 (as j).
+def build_incidence(n, m, pi, pj, row_ptr, jinc_ptr, jinc):
+    """Where each body's slots are: as i, the row ``row_ptr[k] .. row_ptr[k+1]-1`` of the list
+    (sorted by (i, j)); as j, the slots ``jinc[jinc_ptr[k] .. jinc_ptr[k+1]-1]`` (ascending).
 
-    Summing a particle's contributions in this order makes the serial and threaded paths give
-    the same bits.
+    Every slot with body k as j, (i', k) with i' < k, comes before k's row in the list, so summing
+    a body's j slots and then its row adds its contributions in ascending slot order: the order
+    of the serial flavour, so the threaded gather gives the same bits.
     """
     for k in range(n + 1):
-        inc_ptr[k] = 0
+        row_ptr[k] = 0
+        jinc_ptr[k] = 0
     for s in range(m):
-        inc_ptr[pi[s] + 1] += 1
-        inc_ptr[pj[s] + 1] += 1
+        row_ptr[pi[s] + 1] += 1
+        jinc_ptr[pj[s] + 1] += 1
     for k in range(n):
-        inc_ptr[k + 1] += inc_ptr[k]
-    fill = inc_ptr[:n].copy()
+        row_ptr[k + 1] += row_ptr[k]
+        jinc_ptr[k + 1] += jinc_ptr[k]
+    fill = jinc_ptr[:n].copy()
     for s in range(m):
-        a = pi[s]
-        inc[fill[a]] = 2 * s
-        fill[a] += 1
         b = pj[s]
-        inc[fill[b]] = 2 * s + 1
+        jinc[fill[b]] = s
         fill[b] += 1
 
 

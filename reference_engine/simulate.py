@@ -22,6 +22,7 @@ import numpy as np  # noqa: E402
 
 from reference_engine import kernels as K  # noqa: E402
 from reference_engine.control import MODE_FIXED, MODE_ISO, MODE_SHEAR  # noqa: E402
+from reference_engine.partition import build_incidence  # noqa: E402
 from reference_engine.space import advanced_cell  # noqa: E402
 from reference_engine.state import InitialState  # noqa: E402
 
@@ -102,7 +103,8 @@ class Simulation:
         fv[K.F_RMAX] = float(self.radius.max())
         fv[K.F_LZ] = params.lz
         fv[K.F_OVERLAP] = params.overlap_limit
-        self.inc_ptr = np.zeros(n + 1, dtype=np.int64)
+        self.row_ptr = np.zeros(n + 1, dtype=np.int64)  # each body's slots (partition.build_incidence)
+        self.jinc_ptr = np.zeros(n + 1, dtype=np.int64)
         self._allocate(capacity or max(64, 4 * n))
         self.wall_loop_s = 0.0
         self._last_ke: Optional[float] = None
@@ -115,31 +117,30 @@ class Simulation:
             "lst_i": np.zeros(cap, np.int32), "lst_j": np.zeros(cap, np.int32),
             "lst_c": np.zeros((cap, 2), np.int32), "act": np.zeros(cap, np.uint8),
             "nold": np.zeros((cap, 2)), "fs": np.zeros((cap, 2)), "knks": np.zeros((cap, 2)),
-            "out_f": np.zeros((cap, 2)), "out_t": np.zeros((cap, 2)), "out_fn": np.zeros((cap, 2)),
+            "out_fn": np.zeros((cap, 2)),
+            # scratch of the threaded flavours, rewritten every step: per slot force, torques and
+            # stress terms
+            "out_f": np.zeros((cap, 2)), "out_t": np.zeros((cap, 2)), "out_s": np.zeros((cap, 4)),
             "alt_i": np.zeros(cap, np.int32), "alt_j": np.zeros(cap, np.int32),
             "alt_c": np.zeros((cap, 2), np.int32), "alt_act": np.zeros(cap, np.uint8),
             "alt_nold": np.zeros((cap, 2)), "alt_fs": np.zeros((cap, 2)), "alt_knks": np.zeros((cap, 2)),
-            "inc": np.zeros(2 * cap, np.int64),
+            "jinc": np.zeros(cap, np.int64),
         }
         if old is not None and keep > 0:
-            for name in ("lst_i", "lst_j", "lst_c", "act", "nold", "fs", "knks", "out_f", "out_t",
-                         "out_fn", "inc"):
-                src = getattr(self, name)
-                k = 2 * keep if name == "inc" else keep
-                new[name][:k] = src[:k]
+            for name in ("lst_i", "lst_j", "lst_c", "act", "nold", "fs", "knks", "out_fn", "jinc"):
+                new[name][:keep] = getattr(self, name)[:keep]
         for name, arr in new.items():
             setattr(self, name, arr)
         self.capacity = cap
 
     _STATE = ("pos", "vel", "omega", "force", "torque", "nonaffine", "vfluct", "xref", "cell", "iv",
-              "fv", "inc_ptr")
-    _SLOTS = ("lst_i", "lst_j", "lst_c", "act", "nold", "fs", "knks", "out_f", "out_t", "out_fn")
+              "fv")
+    _SLOTS = ("lst_i", "lst_j", "lst_c", "act", "nold", "fs", "knks", "out_fn")
 
     def _snapshot(self) -> dict:
         m = max(0, int(self.iv[K.I_M]))
         snap = {k: getattr(self, k).copy() for k in self._STATE}
         snap.update({k: getattr(self, k)[:m].copy() for k in self._SLOTS})
-        snap["inc"] = self.inc[: 2 * m].copy()
         return snap
 
     def _restore(self, snap: dict) -> None:
@@ -150,7 +151,8 @@ class Simulation:
             getattr(self, k)[...] = snap[k]
         for k in self._SLOTS:
             getattr(self, k)[:m] = snap[k]
-        self.inc[: 2 * m] = snap["inc"]
+        # where each body's slots are: a function of the list (older checkpoints stored another form)
+        build_incidence(self.n, m, self.lst_i, self.lst_j, self.row_ptr, self.jinc_ptr, self.jinc)
 
     # -- stepping ----------------------------------------------------------------------------------
     @property
@@ -189,25 +191,29 @@ class Simulation:
             K.set_threads(p.threads)
         snap = self._snapshot()
         ke_before = self.fluctuating_kinetic_energy()
-        t0 = time.perf_counter()
+        loop_s = 0.0  # the compiled loop only: compiling or loading a specialisation is not stepping
         done_before = self.step
+        nchunks = K.numba.get_num_threads() if p.threads > 1 else 1  # one per thread
         while True:
             remaining = nsteps - (self.step - done_before)
-            arrays = (np.int64(remaining), self.pos, self.vel, self.omega, self.force, self.torque,
-                      self.mass, self.inertia, self.radius, self.nonaffine, self.vfluct, self.cell,
-                      self.lst_i, self.lst_j, self.lst_c, self.act, self.nold, self.fs, self.knks,
-                      self.out_f, self.out_t, self.out_fn, self.alt_i, self.alt_j, self.alt_c,
-                      self.alt_act, self.alt_nold, self.alt_fs, self.alt_knks, self.inc_ptr, self.inc,
+            arrays = (np.int64(remaining), np.int64(nchunks), self.pos, self.vel, self.omega,
+                      self.force, self.torque, self.mass, self.inertia, self.radius, self.nonaffine,
+                      self.vfluct, self.cell, self.lst_i, self.lst_j, self.lst_c, self.act,
+                      self.nold, self.fs, self.knks, self.out_f, self.out_t, self.out_fn,
+                      self.out_s, self.alt_i, self.alt_j, self.alt_c, self.alt_act, self.alt_nold,
+                      self.alt_fs, self.alt_knks, self.row_ptr, self.jinc_ptr, self.jinc,
                       self.xref, self.iv, fv)
             flags = (int(mode), bool(p.frictional), bool(damping > 0.0), self.track_nonaffine)
             fn = K.entry_point(p.variant, p.threads > 1, arrays, *flags)
+            t0 = time.perf_counter()
             status = fn(*arrays, *flags)
+            loop_s += time.perf_counter() - t0
             if status == K.STATUS_CAPACITY:
                 need = int(self.iv[K.I_NEED])
                 self._allocate(int(need * 1.25) + 16, keep=max(0, int(self.iv[K.I_M])))
                 continue
             break
-        self.wall_loop_s += time.perf_counter() - t0
+        self.wall_loop_s += loop_s
         if status != K.STATUS_OK:
             step, strain = int(self.iv[K.I_STATUS_STEP]), self.strain
             bad = int(self.iv[K.I_BAD])

@@ -50,14 +50,24 @@ def cell_prologue(H, F, L, dt, Hprev, K):
         for b in range(2):
             Hprev[a, b] = H[a, b]
     matmul2(L, Hprev, K)
+    advance_h(H, L, dt, H)
+
+
+@njit(cache=True, inline="always")
+def advance_h(H, L, dt, out):
+    """out = H + (dt L) H, the prologue's update of the cell (``out`` may be ``H``)."""
+    g00 = dt * L[0, 0]
+    g01 = dt * L[0, 1]
+    g10 = dt * L[1, 0]
+    g11 = dt * L[1, 1]
     h00 = H[0, 0] + (g00 * H[0, 0] + g01 * H[1, 0])
     h01 = H[0, 1] + (g00 * H[0, 1] + g01 * H[1, 1])
     h10 = H[1, 0] + (g10 * H[0, 0] + g11 * H[1, 0])
     h11 = H[1, 1] + (g10 * H[0, 1] + g11 * H[1, 1])
-    H[0, 0] = h00
-    H[0, 1] = h01
-    H[1, 0] = h10
-    H[1, 1] = h11
+    out[0, 0] = h00
+    out[0, 1] = h01
+    out[1, 0] = h10
+    out[1, 1] = h11
 
 
 def advanced_cell(H: MAT, L: MAT, dt: float) -> MAT:

@@ -313,13 +313,17 @@ def test_body_spanning_the_cell_aborts_with_134(tmp_path):
 def test_timeout_kills_the_run(tmp_path):
     plan, init, *_ = _two_disc(tmp_path, 0.0, steps=2_000_000, frame_every=100_000)
     run = tmp_path / "run"
+    # Earlier tests may leave long-lived children of pytest itself (multiprocessing's resource
+    # tracker after a spawn pool): only processes that appear during this run count.
+    before = _descendants(os.getpid())
     t0 = time.perf_counter()
     with pytest.raises(EngineError) as exc:
         run_yade(_loaded("two_discs"), plan, init, run, timeout_s=2.5)
     assert time.perf_counter() - t0 < 10.0
     assert "YADE ran past the 2.5 s timeout at frame" in str(exc.value)
     assert not (run / "trajectory.h5").exists() and not (run / "frames").exists()
-    assert not _descendants(os.getpid())
+    left = _descendants(os.getpid()) - before
+    assert not left, f"processes left behind by the killed YADE run: {sorted(left)}"
 
 
 # ---------------------------------------------------------------------- (d) sheared dense packing

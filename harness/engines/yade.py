@@ -132,12 +132,13 @@ def _progress(total: int, desc: str):
 
 
 def _kill_group(proc: subprocess.Popen) -> None:
-    if proc.poll() is not None:
-        return
+    """Kill YADE's whole session (it was started as its own group leader), even when the leader
+    has already exited: a helper it forked must not outlive the run."""
     try:
         os.killpg(proc.pid, signal.SIGKILL)
     except (ProcessLookupError, PermissionError):
-        proc.kill()
+        if proc.poll() is None:
+            proc.kill()
     proc.wait()
 
 
