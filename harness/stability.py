@@ -94,7 +94,8 @@ def dt_map(n: int = 200, steps: int = 4000) -> list[dict]:
 # ---------------------------------------------------------------------------- extreme settings
 EXTREMES = [
     ("stiffness number kn/P0 = 1e2", {"material.young": 1.0e3}),
-    ("stiffness number kn/P0 = 1e6", {"material.young": 1.0e7, "protocol.shear.strain": 0.01}),
+    ("stiffness number kn/P0 = 1e6", {"material.young": 1.0e7, "protocol.shear.strain": 0.01,
+                                      "protocol.preparation.max_steps": 4_000_000}),
     ("friction coefficient 0", {"material.friction_coefficient": 0.0}),
     ("friction coefficient 10", {"material.friction_coefficient": 10.0}),
     ("damping 0.9 (shear)", {"protocol.shear.damping": 0.9}),
@@ -149,7 +150,8 @@ def extreme_run(label: str, overrides: dict, out: Path) -> dict:
     try:
         summary = run_engine(loaded, "reference", Path(out))
     except EngineError as exc:
-        return {"label": label, "status": "stopped by the blow-up guard", "message": str(exc),
+        status = "stopped by the blow-up guard" if exc.blow_up else "stopped by the engine"
+        return {"label": label, "status": status, "message": str(exc),
                 "wall_time_s": time.perf_counter() - t0}
     obs = summary["observables"]
     scalars = {k: v.get("value") for k, v in obs.items() if isinstance(v, dict) and "value" in v}

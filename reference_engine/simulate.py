@@ -191,6 +191,8 @@ class Simulation:
             K.set_threads(p.threads)
         snap = self._snapshot()
         ke_before = self.fluctuating_kinetic_energy()
+        rate = max(float(np.abs(self.cell[K.C_L]).max()), float(np.abs(lfix).max()),
+                   rate_max if mode in (MODE_ISO, MODE_SHEAR) else 0.0)
         loop_s = 0.0  # the compiled loop only: compiling or loading a specialisation is not stepping
         done_before = self.step
         nchunks = K.numba.get_num_threads() if p.threads > 1 else 1  # one per thread
@@ -223,7 +225,12 @@ class Simulation:
         if not math.isfinite(ke):
             self._restore(snap)
             raise BlowUp(self.step, self.strain, "fluctuating kinetic energy", ke, self._dt_hint())
-        if ke_before > 0 and ke > p.energy_jump * ke_before and ke > self.elastic_energy():
+        rate = max(rate, float(np.abs(self.cell[K.C_L]).max()))
+        # A jump only counts above what the contacts store and what the driven cell can give
+        # (compaction of a loose, very stiff packing raises the energy 1e7-fold in one chunk while
+        # storing almost nothing in its stiff contacts).
+        if ke_before > 0 and ke > p.energy_jump * ke_before and \
+                ke > self.elastic_energy() + self.driving_energy_scale(rate):
             step = self.step
             self._restore(snap)
             raise BlowUp(step, self.strain, "fluctuating kinetic energy jump (ratio)", ke / ke_before,
@@ -296,6 +303,12 @@ class Simulation:
         vf = self.vel - self.pos @ L.T
         w = self.omega - (-(0.5 * (L[0, 1] - L[1, 0])))
         return float(0.5 * np.sum(self.mass * np.einsum("ij,ij->i", vf, vf)) + 0.5 * np.sum(self.inertia * w * w))
+
+    def driving_energy_scale(self, rate: float) -> float:
+        """0.5 M (rate w)^2 [energy]: the whole mass moving at the largest velocity difference a
+        cell deforming at ``rate`` [1/time] imposes across its widest dimension w."""
+        w = float(np.abs(self.cell[K.C_H]).sum(axis=0).max())
+        return 0.5 * float(self.mass.sum()) * (rate * w) ** 2
 
     def elastic_energy(self) -> float:
         """sum over contacts of |Fn|^2/(2 kn) + |Fs|^2/(2 ks) [energy]."""

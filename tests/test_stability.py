@@ -23,6 +23,16 @@ def test_extreme_setting_runs_or_stops_cleanly(label, overrides, tmp_path):
         assert "\n" not in r["message"] and "blow-up" in r["message"]
 
 
+def test_stiff_compaction_is_not_mistaken_for_a_blow_up(tmp_path):
+    """kn/P0 = 1e6 at a dt factor of 0.1, far below the bound: compacting the loose packing raises
+    the fluctuating kinetic energy 1e7-fold in one chunk while the stiff contacts store almost
+    nothing. The energy-jump rule once stopped this stable run; it must run."""
+    label, overrides = next(e for e in EXTREMES if e[0] == "stiffness number kn/P0 = 1e6")
+    r = extreme_run(label, overrides, tmp_path)
+    assert r["status"] == "ran", r
+    assert r["nan_free"] and 0.5 < r["observables"]["solid_fraction"] < 0.95, r
+
+
 @pytest.mark.parametrize("frictional", [False, True], ids=["no_rotation", "rotation_friction"])
 def test_critical_dt_factor_is_above_the_schema_bound(frictional):
     r = critical_dt_factor(200, frictional=frictional, damping=0.0, steps=1500, rel_tol=0.05)

@@ -14,7 +14,13 @@ from harness.caseio import LoadedCase
 
 
 class EngineError(Exception):
-    """An engine could not run or stopped abnormally; the message is one line for the user."""
+    """An engine could not run or stopped abnormally; the message is one line for the user.
+    ``blow_up``: the run became unphysical (the blow-up guard stopped it), as opposed to any
+    other failure (bad input, no convergence, a crash)."""
+
+    def __init__(self, message: str, *, blow_up: bool = False):
+        super().__init__(message)
+        self.blow_up = blow_up
 
 
 @dataclass
@@ -58,7 +64,8 @@ def run_engine(loaded: LoadedCase, engine: str, out: Path, *, resume: bool = Fal
     try:
         initial = ensure_initial_state(loaded, case_dir)
     except (PreparationError, BlowUp) as exc:
-        raise EngineError(f"preparation of case {loaded.case.name} (reference engine): {exc}") from None
+        raise EngineError(f"preparation of case {loaded.case.name} (reference engine): {exc}",
+                          blow_up=isinstance(exc, BlowUp)) from None
     rdir = run_directory(out, loaded.case.name, engine)
     rdir.mkdir(parents=True, exist_ok=True)
     if engine == "reference":

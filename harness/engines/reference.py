@@ -138,7 +138,8 @@ def run_reference(loaded: LoadedCase, plan: RunPlan, initial_state: Path, run_di
         print(f"error: {exc}", file=log, flush=True)
         log.close()
         raise EngineError(f"reference engine, case {loaded.case.name}: {exc}; last good state "
-                          f"(step {sim.step}) saved in {run_dir / 'last_good.npz'}") from None
+                          f"(step {sim.step}) saved in {run_dir / 'last_good.npz'}",
+                          blow_up=True) from None
     except BaseException:
         writer.flush()
         writer.abandon()
