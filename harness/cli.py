@@ -72,9 +72,13 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
 def _cmd_report(args: argparse.Namespace) -> int:
     from harness.report import write_reports
+    from harness.sweep import STABILITY_FILE, write_sweep_report
 
-    index = write_reports(Path(args.dir))
+    out = Path(args.dir)
+    index = write_reports(out)
     print(index)
+    for sweep_json in sorted(out.glob("sweeps/*/sweep.json")):
+        print(write_sweep_report(sweep_json.parent, out / STABILITY_FILE))
     return EXIT_OK
 
 
@@ -131,7 +135,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--rerun", action="store_true", help="ignore cached runs")
     p.set_defaults(func=_cmd_compare)
 
-    p = sub.add_parser("report", help="(re)write HTML reports from what is on disk")
+    p = sub.add_parser("report", help="(re)write HTML reports (cases and sweeps) from what is on disk")
     p.add_argument("dir", nargs="?", default="reports", metavar="DIR")
     p.set_defaults(func=_cmd_report)
 

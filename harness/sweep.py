@@ -251,7 +251,45 @@ def _figure_svg(front: list[dict], obs: str) -> str:
     return text[text.index("<svg"):]
 
 
-def sweep_report(result: dict) -> str:
+STABILITY_FILE = "stability.json"   # DIR/stability.json: python -m harness.stability --out ...
+
+
+def _stability_section(stability: Optional[dict], source: str) -> list[str]:
+    """The stability map (harness.stability) as two tables: the extreme settings and the
+    critical dt factors beside the linear bounds."""
+    esc = html.escape
+    parts = ["<h2 id='stability'>Stability at the extremes</h2>"]
+    if not stability:
+        return parts + [f"<p>No stability map at {esc(source)}: run <code>python -m harness.stability "
+                        f"--out {esc(source)}</code>, then <code>harness report</code>.</p>"]
+    parts.append(f"<p>From {esc(source)} (reference engine). Each extreme setting either runs with "
+                 "finite observables or stops with the blow-up guard's one-line message.</p>"
+                 "<table id='stability-extremes'><tr><th>setting</th><th>outcome</th><th>steps</th>"
+                 "<th>wall s</th><th>solid fraction</th><th>message</th></tr>")
+    for r in stability.get("extremes", []):
+        ran = r.get("status") == "ran"
+        phi = (r.get("observables") or {}).get("solid_fraction")
+        parts.append(f"<tr class='{'pass' if ran else 'fail'}'><td>{esc(str(r.get('label')))}</td>"
+                     f"<td>{esc(str(r.get('status')))}</td><td>{r.get('steps', '-')}</td>"
+                     f"<td>{(r.get('wall_time_s') or 0):.1f}</td>"
+                     f"<td>{'-' if phi is None else f'{phi:.4f}'}</td>"
+                     f"<td>{esc(str(r.get('message', '')))}</td></tr>")
+    parts.append("</table><table id='stability-dt'><tr><th>friction and rotation</th><th>damping</th>"
+                 "<th>critical dt / sqrt(m_min/kn_max)</th><th>linear bound</th><th>N</th>"
+                 "<th>steps</th></tr>")
+    for r in stability.get("critical_dt", []):
+        crit = r.get("critical")
+        parts.append(f"<tr><td>{'yes' if r.get('rotation_and_friction') else 'no'}</td>"
+                     f"<td>{r.get('damping')}</td>"
+                     f"<td>{esc(r.get('reason', '-')) if crit is None else f'{crit:.3f}'}</td>"
+                     f"<td>{r.get('linear_bound', 0):.3f}</td><td>{r.get('n', '-')}</td>"
+                     f"<td>{r.get('steps', '-')}</td></tr>")
+    parts.append("</table>")
+    return parts
+
+
+def sweep_report(result: dict, stability: Optional[dict] = None,
+                 stability_source: str = STABILITY_FILE) -> str:
     esc = html.escape
     parts = [f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>sweep {esc(result['name'])}</title>"
              "<style>body{font-family:sans-serif;margin:2em;max-width:1100px}table{border-collapse:collapse}"
@@ -289,8 +327,27 @@ def sweep_report(result: dict) -> str:
                          f"<td>{v['value']:.4g}" + (f" &plusmn; {v['stderr']:.2g}" if v.get("stderr") is not None else "") + "</td>")
         parts.append(f"<tr><td>{esc(json.dumps(p['settings']))}</td><td>{esc(p['engine'])}</td>"
                      f"<td>{p['particle_steps']:.3g}</td><td>{(p['wall_time_s'] or 0):.1f}</td>{''.join(cells)}</tr>")
-    parts.append("</table></body></html>")
+    parts.append("</table>")
+    parts += _stability_section(stability, stability_source)
+    parts.append("</body></html>")
     return "\n".join(parts)
+
+
+def write_sweep_report(sweep_dir: Union[str, Path], stability_path: Union[str, Path]) -> Path:
+    """(Re)write ``sweep_dir/report.html`` from its ``sweep.json`` and the stability map (if the
+    file exists); returns the report path."""
+    sweep_dir = Path(sweep_dir)
+    result = json.loads((sweep_dir / "sweep.json").read_text())
+    stability_path = Path(stability_path)
+    stability = None
+    if stability_path.is_file():
+        try:
+            stability = json.loads(stability_path.read_text())
+        except ValueError:
+            stability = None
+    path = sweep_dir / "report.html"
+    write_text_atomic(path, sweep_report(result, stability, str(stability_path)))
+    return path
 
 
 def load_sweep(path: Union[str, Path]) -> tuple[SweepSpec, dict]:
@@ -347,7 +404,7 @@ def run_sweep(path: Union[str, Path], out: Path, *, scheduler: Optional[str] = N
               "scheduler": scheduler or f"local pool ({workers or os.cpu_count()} workers)"}
     result["analysis"] = analyse(spec, results)
     write_json_atomic(sweep_dir / "sweep.json", result)
-    write_text_atomic(sweep_dir / "report.html", sweep_report(result))
+    write_sweep_report(sweep_dir, Path(out) / STABILITY_FILE)
     return result
 
 

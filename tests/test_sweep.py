@@ -59,6 +59,29 @@ def test_local_pool_and_dask_agree_and_reruns_are_cache_hits(sweep_file, tmp_pat
     assert "<svg" in (tmp_path / "local" / "sweeps" / "tiny" / "report.html").read_text()
 
 
+def test_sweep_report_shows_the_stability_map(tmp_path):
+    """harness report re-renders a sweep with the stability map beside it (or says how to make it)."""
+    from harness.sweep import write_sweep_report
+
+    d = tmp_path / "sweeps" / "s"
+    d.mkdir(parents=True)
+    result = {"name": "s", "description": "d", "base": "b.yaml", "observables": ["solid_fraction"],
+              "points": [], "analysis": {"reference_point": {}, "recommendations": [], "fronts": {}}}
+    (d / "sweep.json").write_text(json.dumps(result))
+    missing = write_sweep_report(d, tmp_path / "stability.json").read_text()
+    assert "No stability map" in missing and "python -m harness.stability" in missing
+    (tmp_path / "stability.json").write_text(json.dumps({
+        "extremes": [{"label": "friction coefficient 10", "status": "ran", "steps": 10,
+                      "wall_time_s": 1.0, "observables": {"solid_fraction": 0.81}},
+                     {"label": "dt <script>", "status": "stopped by the blow-up guard",
+                      "message": "blow-up at step 3"}],
+        "critical_dt": [{"rotation_and_friction": True, "damping": 0.0, "critical": 2.2,
+                         "linear_bound": 1.155, "n": 200, "steps": 4000}]}))
+    page = write_sweep_report(d, tmp_path / "stability.json").read_text()
+    assert "id='stability-extremes'" in page and "0.8100" in page and "blow-up at step 3" in page
+    assert "2.200" in page and "1.155" in page and "<script>" not in page
+
+
 def test_pareto_front():
     costs = [1, 2, 3, 4, 5]
     errors = [5.0, 3.0, 4.0, 1.0, 1.0]
