@@ -50,8 +50,8 @@ checks:
       band: 0.03
       reason: "I = 1e-2 is faster than the paper's quasistatic flow (dilation lowers phi) and kn/P0 = 1e3 is softer"
     - observable: coordination
-      band: 1.5
-      reason: "Z counts rattlers (23% here at N = 1000, I = 1e-2); the paper does not say whether it removed them"
+      band: 0.3
+      reason: "'about 3.8' (the paper cases' band); Z counts rattlers (23% here at N = 1000, I = 1e-2) and mu = 0.5 is assumed, see reports/paper/findings.yaml"
     - observable: flatness_long
       band: 0.5
       reason: "F(tau = 0.2) is consistent with 0 in the paper; strain 2 at N = 1000 gives few independent windows"

@@ -981,6 +981,17 @@ def _case_meta(cf: CaseFiles, case_data: Any) -> dict:
             "description": str(desc).strip() if desc else "(no description: case text not available)"}
 
 
+def _paper_statements(cf: CaseFiles) -> tuple[list[dict], Optional[str]]:
+    """Plain statements against the paper, explained by ``findings.yaml`` beside the case folder."""
+    from harness.paper_results import FINDINGS_FILE, FindingsError, load_findings, statements
+
+    try:
+        findings = load_findings(cf.dir.parent / FINDINGS_FILE)
+    except FindingsError as exc:
+        return statements(cf.comparison, {}), str(exc)
+    return statements(cf.comparison, findings), None
+
+
 def render_case_report(cf: CaseFiles, index_href: str = "../index.html") -> tuple[str, list[Fig], dict]:
     """The HTML of one case's report, its figures and its header (name, tier, engines,
     description)."""
@@ -1007,11 +1018,14 @@ def render_case_report(cf: CaseFiles, index_href: str = "../index.html") -> tupl
     legend = ", ".join(f"{_label(e)} {'solid' if STYLE.get(e, STYLE['reference'])['ls'] == '-' else 'dashed'} "
                        f"({'blue' if e == 'reference' else 'red/orange'})" for e in cf.summaries) or \
         "no engine results"
+    paper_statements, findings_problem = _paper_statements(cf)
     ctx = {
         "css": _css(), "index_href": index_href, "case": meta, "overall": overall_status(comp),
         "counts": verdict_counts(comp), "checks": checks_table(comp), "figures": figures,
+        "paper_statements": paper_statements,
         "legend": legend, "bench": bench_block(cf.bench), "runs": runs_table(cf),
-        "analysis": analysis_table(cf), "notes": notes, "problems": cf.problems,
+        "analysis": analysis_table(cf), "notes": notes,
+        "problems": cf.problems + ([findings_problem] if findings_problem else []),
         "prov": {"generated": _now(), "case": prov_case, "case_text": text,
                  "case_text_reason": source, "software": software_provenance()},
     }

@@ -288,6 +288,46 @@ def _stability_section(stability: Optional[dict], source: str) -> list[str]:
     return parts
 
 
+def scatter_against_stderr(result: dict) -> list[dict]:
+    """Per observable: the standard deviation of the point values and the rms of the standard
+    errors the points claim. When the points differ only by their seed, the ratio tests the
+    error bars (about 1 when they are right; 8 points put its 95 % range near 0.66 to 2)."""
+    out = []
+    for obs in result.get("observables", []):
+        vals, ses = [], []
+        for p in result.get("points", []):
+            v = (p.get("observables") or {}).get(obs) or {}
+            if v.get("value") is not None and v.get("stderr") is not None:
+                vals.append(float(v["value"]))
+                ses.append(float(v["stderr"]))
+        if len(vals) < 3:
+            continue
+        mean = sum(vals) / len(vals)
+        sd = (sum((x - mean) ** 2 for x in vals) / (len(vals) - 1)) ** 0.5
+        rms = (sum(x * x for x in ses) / len(ses)) ** 0.5
+        out.append({"observable": obs, "n": len(vals), "mean": mean, "sd": sd, "rms_stderr": rms,
+                    "ratio": sd / rms if rms > 0 else None})
+    return out
+
+
+def _scatter_section(result: dict) -> list[str]:
+    esc = html.escape
+    rows = scatter_against_stderr(result)
+    if not rows:
+        return []
+    parts = ["<h2 id='scatter'>Scatter across points against the claimed standard errors</h2>"
+             "<p>Meaningful when the points differ only by their seed: the ratio is about 1 when "
+             "the single-run error bars are right.</p><table id='scatter-table'><tr>"
+             "<th>observable</th><th>points</th><th>mean</th><th>sd across points</th>"
+             "<th>rms claimed se</th><th>ratio</th></tr>"]
+    for r in rows:
+        ratio = "-" if r["ratio"] is None else f"{r['ratio']:.2f}"
+        parts.append(f"<tr><td>{esc(r['observable'])}</td><td>{r['n']}</td><td>{r['mean']:.4g}</td>"
+                     f"<td>{r['sd']:.3g}</td><td>{r['rms_stderr']:.3g}</td><td>{ratio}</td></tr>")
+    parts.append("</table>")
+    return parts
+
+
 def sweep_report(result: dict, stability: Optional[dict] = None,
                  stability_source: str = STABILITY_FILE) -> str:
     esc = html.escape
@@ -328,6 +368,7 @@ def sweep_report(result: dict, stability: Optional[dict] = None,
         parts.append(f"<tr><td>{esc(json.dumps(p['settings']))}</td><td>{esc(p['engine'])}</td>"
                      f"<td>{p['particle_steps']:.3g}</td><td>{(p['wall_time_s'] or 0):.1f}</td>{''.join(cells)}</tr>")
     parts.append("</table>")
+    parts += _scatter_section(result)
     parts += _stability_section(stability, stability_source)
     parts.append("</body></html>")
     return "\n".join(parts)

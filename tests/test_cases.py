@@ -1,5 +1,5 @@
 """Every benchmark case in cases/: analytic and ci cases run on both engines and must pass their
-checks; validation and paper cases only with --validate. A new case file is picked up here
+checks; validation and demo cases only with --validate. A new case file is picked up here
 without touching this file."""
 from __future__ import annotations
 
@@ -64,10 +64,15 @@ def test_ci_case_passes(path, out_dir, capsys):
     assert saved["schema"] == "harness.comparison/1" and saved["passed"] is True
 
 
-@pytest.mark.parametrize("path", _params(("validation", "paper", "demo"), pytest.mark.validate))
-def test_long_case_passes(path, out_dir, capsys):
+# The engines must agree on every long case; a check against the paper may fail, "not
+# reproduced" is a finding (paper cases: tests/test_paper_results.py checks the committed results
+# and reruns the start of paper_4000).
+@pytest.mark.parametrize("path", _params(("validation", "demo"), pytest.mark.validate))
+def test_long_case_engines_agree(path, out_dir, capsys):
     result = _run(path, out_dir, capsys)
-    assert result["passed"], [c for c in result["checks"] if not c["passed"]]
+    engine_checks = [c for c in result["checks"] if c["against"] != "paper"]
+    assert engine_checks, "the case has no engine checks"
+    assert all(c["passed"] for c in engine_checks), [c for c in engine_checks if not c["passed"]]
 
 
 def test_every_tier_is_covered():

@@ -82,6 +82,14 @@ def test_sweep_report_shows_the_stability_map(tmp_path):
     assert "2.200" in page and "1.155" in page and "<script>" not in page
 
 
+def test_scatter_against_stderr():
+    from harness.sweep import scatter_against_stderr
+
+    pts = [{"observables": {"a": {"value": v, "stderr": 0.5}}} for v in (1.0, 2.0, 3.0)]
+    (row,) = scatter_against_stderr({"observables": ["a"], "points": pts})
+    assert row["n"] == 3 and row["mean"] == 2.0 and row["sd"] == 1.0 and row["ratio"] == 2.0
+
+
 def test_pareto_front():
     costs = [1, 2, 3, 4, 5]
     errors = [5.0, 3.0, 4.0, 1.0, 1.0]
