@@ -196,3 +196,28 @@ def test_index_links_open(driver, reports):
     _no_alert(driver)
     assert driver.find_element(By.ID, "case-name").text == h.SYNTHETIC
     assert not _severe(driver.get_log("browser"))
+
+
+@pytest.mark.parametrize("case", ["paper_4000", "paper_yade_2000"])
+def test_committed_paper_report_states_each_observable(driver, case):
+    """The committed reports/paper reports open cleanly and say, per observable, whether the paper
+    is reproduced and why (harness.paper_results, findings.yaml)."""
+    import json
+
+    from selenium.webdriver.common.by import By
+    from harness.report import FIGURE_IDS
+
+    page = ROOT / "reports" / "paper" / case / "report.html"
+    log = _open(driver, page)
+    assert not _severe(log), _severe(log)
+    assert not _broken_images(driver)
+    assert all(driver.find_element(By.ID, fid).get_attribute("data-status") == "ok"
+               for fid in FIGURE_IDS)
+    items = driver.find_elements(By.CSS_SELECTOR, "#paper-statements li")
+    comparison = json.loads((page.parent / "comparison.json").read_text())
+    observables = {c["observable"] for c in comparison["checks"] if c["against"] == "paper"}
+    assert {li.get_attribute("data-observable") for li in items} == observables
+    for li in items:
+        assert li.is_displayed() and "Why:" in li.text and "measured:" in li.text
+        assert li.get_attribute("data-verdict") in ("reproduced", "not reproduced", "partly reproduced")
+    _screenshot(driver, case)
