@@ -347,6 +347,10 @@ def _encode(fig, kind: str = "svg") -> tuple[str, int, int]:
 
 
 def _finish(f: Fig, fig, kind: str = "svg") -> Fig:
+    """Encode the drawn figure; what one engine lacked becomes a note under it (``missing`` is
+    for figures that could not be drawn at all)."""
+    f.notes += f.missing
+    f.missing = []
     f.src, f.width, f.height = _encode(fig, kind)
     f.alt = f"{f.title}: {f.caption}"[:300]
     return f
@@ -485,9 +489,6 @@ def fig_pdfs(summaries: dict) -> Fig:
     ax.set_xlabel(r"$v_y / v_{rms}$")
     ax.set_ylabel("pdf")
     ax.legend(fontsize=7, loc="lower center")
-    if f.missing:
-        f.notes += f.missing
-        f.missing = []
     return _finish(f, fig)
 
 
@@ -536,9 +537,6 @@ def fig_flatness(summaries: dict) -> Fig:
     ax.set_xlabel(r"$\tau$ (strain)")
     ax.set_ylabel("flatness F")
     ax.legend(fontsize=7)
-    if f.missing:
-        f.notes += f.missing
-        f.missing = []
     return _finish(f, fig)
 
 
@@ -600,8 +598,7 @@ def fig_spectrum(summaries: dict) -> Fig:
     ax.set_xlabel(r"$k$ (1/D)")
     ax.set_ylabel(r"$E(k)$  ($(\dot\gamma D)^2 D$)")
     ax.legend(fontsize=7)
-    f.notes += lines + f.missing
-    f.missing = []
+    f.notes += lines
     return _finish(f, fig)
 
 
@@ -635,8 +632,6 @@ def fig_path(summaries: dict, extra: dict) -> Fig:
     ax.set_xlabel(r"$\delta s_x / D$")
     ax.set_ylabel(r"$\delta s_y / D$")
     ax.legend(fontsize=7)
-    f.notes += f.missing
-    f.missing = []
     return _finish(f, fig)
 
 
@@ -702,8 +697,7 @@ def fig_dispersion(summaries: dict) -> Fig:
     ax.set_xlabel(r"$\tau$ (strain)")
     ax.set_ylabel(r"$\lambda$ (D)")
     ax.legend(fontsize=7)
-    f.notes += lines + f.missing
-    f.missing = []
+    f.notes += lines
     return _finish(f, fig)
 
 

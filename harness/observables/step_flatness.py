@@ -18,15 +18,9 @@ import numpy as np
 
 from harness.observables._base import Analysis, result
 from harness.observables.frames import SteadyState
+from harness.observables.tracers import flatness_from_sums
 from harness.stats import Estimate, block_edges, estimate_from_jackknife, jackknife
 from harness.trajectory import Trajectory
-
-
-def _flatness(t: np.ndarray) -> np.ndarray:
-    with np.errstate(divide="ignore", invalid="ignore"):
-        fx = t[2] * t[4] / (t[0] * t[0]) - 3.0
-        fy = t[3] * t[4] / (t[1] * t[1]) - 3.0
-    return np.array([fx, fy, 0.5 * (fx + fy)])
 
 
 class StepFlatness(Analysis):
@@ -69,7 +63,7 @@ class StepFlatness(Analysis):
         nb = int(min(self.n_blocks, frames.size))
         edges = block_edges(frames.size, nb)
         sums = np.add.reduceat(rows, edges[:-1], axis=0)
-        theta, se, _ = jackknife(sums, _flatness)
+        theta, se, _ = jackknife(sums, flatness_from_sums)
         strain = traj.strain[frames]
         block_strain = float((strain[-1] - strain[0]) / nb) if frames.size > 1 else None
         kw = dict(n_blocks=nb, n_samples=int(rows[:, 4].sum()), block_strain=block_strain,

@@ -24,7 +24,7 @@ from harness.stats import Estimate, estimate_from_jackknife, jackknife
 from harness.trajectory import Trajectory
 
 
-def _flatness(t: np.ndarray) -> np.ndarray:
+def flatness_from_sums(t: np.ndarray) -> np.ndarray:
     """[Fx, Fy, (Fx+Fy)/2] from pooled sums (s2x, s2y, s4x, s4y, n)."""
     with np.errstate(divide="ignore", invalid="ignore"):
         fx = t[2] * t[4] / (t[0] * t[0]) - 3.0
@@ -86,7 +86,7 @@ class TracerVelocities(Analysis):
         for li in range(nl):
             s = nonempty_blocks(self._sums[li], 4)
             self._nblk[li] = s.shape[0]
-            F[li], se[li], _ = jackknife(s, _flatness)
+            F[li], se[li], _ = jackknife(s, flatness_from_sums)
         self._F, self._se = F, se
         tot = self._sums.sum(axis=1)
         with np.errstate(divide="ignore", invalid="ignore"):
