@@ -180,9 +180,11 @@ class Shear(_Model):
 
     inertial_number: Optional[float] = Field(
         None, gt=0, le=1, allow_inf_nan=False,
-        description="I = gdot*D_mean*sqrt(rho*t/P0) [-]; give this or shear_rate.")
+        description="I = gdot*D_mean*sqrt(rho*t/P0) [-]; give this, shear_rate, or "
+                    "numerics.strain_per_step (which derives it).")
     shear_rate: Optional[float] = Field(
-        None, gt=0, allow_inf_nan=False, description="gdot [1/time]; give this or inertial_number.")
+        None, gt=0, allow_inf_nan=False,
+        description="gdot [1/time]; give this, inertial_number, or numerics.strain_per_step.")
     strain: PositiveFloat = Field(description="Total shear strain gamma [-].")
     volume: Literal["servo", "fixed"] = Field(
         "servo", description="'servo': sigma_yy held at -P0 by the cell height; 'fixed': constant height.")
@@ -227,6 +229,12 @@ class Numerics(_Model):
         gt=0, allow_inf_nan=False,
         description="dt = dt_factor * sqrt(m_min/kn_max) [-]; must stay below the leapfrog bound "
                     "(sqrt(2) normal mode; sqrt(2/(3*poisson)) with friction, rotation included).")
+    strain_per_step: Optional[float] = Field(
+        None, gt=0, le=1e-2, allow_inf_nan=False,
+        description="Shear strain per time step gdot*dt [-] (the paper's 1e-7). dt is fixed by "
+                    "dt_factor and the stiffness (material.young), so this derives the shear rate "
+                    "gdot = strain_per_step/dt and the inertial number; protocol.shear must then "
+                    "give neither inertial_number nor shear_rate.")
     skin: float = Field(0.15, gt=0, le=1, description="Verlet skin [mean diameters].")
     variant: Literal["exact", "fast"] = Field(
         "exact", description="Reference engine arithmetic: 'exact' mirrors YADE (no fastmath), 'fast' allows fastmath.")
@@ -353,16 +361,64 @@ def time_step(case: Case) -> float:
 
 
 def shear_rate(case: Case) -> Optional[float]:
-    """Shear rate gdot [1/time] of the shear phase, from I or given directly."""
+    """Shear rate gdot [1/time] of the shear phase: given, from I, or from the strain per step."""
     s = case.protocol.shear
     if s is None:
         return None
+    if case.numerics.strain_per_step is not None:
+        return case.numerics.strain_per_step / time_step(case)
     if s.shear_rate is not None:
         return float(s.shear_rate)
     m = case.material
     p0 = case.protocol.pressure
     assert s.inertial_number is not None and p0 is not None  # guaranteed by cross_field_problems
     return s.inertial_number / mean_diameter(case) * math.sqrt(p0 / (m.density * m.thickness))
+
+
+def inertial_number(case: Case) -> Optional[float]:
+    """I = gdot D_mean sqrt(rho t / P0) [-] of the shear phase (None without shear or P0)."""
+    gdot = shear_rate(case)
+    p0 = case.protocol.pressure
+    if gdot is None or p0 is None:
+        return None
+    m = case.material
+    return gdot * mean_diameter(case) * math.sqrt(m.density * m.thickness / p0)
+
+
+def strain_per_step(case: Case) -> Optional[float]:
+    """Shear strain per time step gdot*dt [-] (None without shear)."""
+    gdot = shear_rate(case)
+    return None if gdot is None else gdot * time_step(case)
+
+
+def stiffness_number(case: Case) -> Optional[float]:
+    """kn/P0 of two mean discs, kn = E r_mean [-] (None without P0)."""
+    p0 = case.protocol.pressure
+    if p0 is None:
+        return None
+    return case.material.young * 0.5 * mean_diameter(case) / p0
+
+
+def shear_rate_summary(case: Case) -> Optional[str]:
+    """One line saying how gdot, dt and I follow from the case (None without shear)."""
+    gdot = shear_rate(case)
+    if gdot is None:
+        return None
+    dt = time_step(case)
+    parts = [f"dt = {case.numerics.dt_factor:g} sqrt(m_min/kn_max) = {dt:.4g}"]
+    if case.numerics.strain_per_step is not None:
+        parts.append(f"gdot = strain_per_step/dt = {gdot:.4g} (derived)")
+    else:
+        parts.append(f"gdot = {gdot:.4g}")
+    i = inertial_number(case)
+    if i is not None:
+        given = case.protocol.shear.inertial_number is not None and case.numerics.strain_per_step is None
+        parts.append(f"I = {i:.3g}" + ("" if given else " (derived)"))
+    parts.append(f"strain per step {gdot * dt:.3g}")
+    k = stiffness_number(case)
+    if k is not None:
+        parts.append(f"kn/P0 = {k:.3g}")
+    return ", ".join(parts)
 
 
 def estimated_dense_cell(case: Case) -> tuple[float, float]:
@@ -418,12 +474,22 @@ def cross_field_problems(case: Case) -> list[tuple[tuple, str]]:
                     "use a small positive value or drop yade from engines"))
     needs_p0 = pr.preparation is not None or pr.compaction is not None or (
         pr.shear is not None and (pr.shear.volume == "servo" or pr.shear.inertial_number is not None))
+    if nu.strain_per_step is not None and pr.shear is None:
+        out.append((("numerics", "strain_per_step"), "needs a shear phase (protocol.shear); remove it"))
     if needs_p0 and pr.pressure is None:
         out.append((("protocol",), "the servo and the inertial number need protocol.pressure (P0)"))
     if pr.shear is not None:
         s = pr.shear
-        if (s.inertial_number is None) == (s.shear_rate is None):
-            out.append((("protocol", "shear"), "give exactly one of inertial_number and shear_rate"))
+        if nu.strain_per_step is not None:
+            given = [k for k in ("inertial_number", "shear_rate") if getattr(s, k) is not None]
+            if given:
+                out.append((("protocol", "shear", given[0]),
+                            "over-specified: numerics.strain_per_step with dt (numerics.dt_factor and "
+                            "material.young) already fixes the shear rate and the inertial number; "
+                            f"remove {given[0]} (or strain_per_step)"))
+        elif (s.inertial_number is None) == (s.shear_rate is None):
+            out.append((("protocol", "shear"), "give exactly one of inertial_number, shear_rate and "
+                        "numerics.strain_per_step"))
         if s.volume == "servo" and s.strain_rate_max is None:
             out.append((("protocol", "shear"), "the sigma_yy servo needs strain_rate_max"))
         if s.volume == "fixed" and s.strain_rate_max is not None:

@@ -25,7 +25,11 @@ def _cmd_validate(args: argparse.Namespace) -> int:
                 print(problem)
             rc = EXIT_BAD
         else:
-            print(f"ok {loaded.case.name}")
+            from harness.case import shear_rate_summary
+
+            # the strain per step derives the shear rate: say what it became
+            derived = shear_rate_summary(loaded.case) if loaded.case.numerics.strain_per_step else None
+            print(f"ok {loaded.case.name}" + (f" ({derived})" if derived else ""))
     return rc
 
 
