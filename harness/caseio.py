@@ -77,9 +77,30 @@ class LoadedCase:
     hash: str
 
 
+# Fields added to the schema after results were committed, with the default that reproduces the
+# behaviour from before they existed. At that default they are left out of the canonical form,
+# so adding a field does not change the hash (the identity) of every existing case; set to
+# anything else, they count like every other field.
+HASH_NEUTRAL_DEFAULTS: dict[tuple[str, ...], object] = {
+    ("numerics", "strain_per_step"): None,
+}
+
+
+def _canonical(case: Case) -> dict:
+    d = case.model_dump(mode="json")
+    for path, default in HASH_NEUTRAL_DEFAULTS.items():
+        parent = d
+        for key in path[:-1]:
+            parent = parent.get(key) if isinstance(parent, dict) else None
+        if isinstance(parent, dict) and path[-1] in parent and parent[path[-1]] == default:
+            del parent[path[-1]]
+    return d
+
+
 def case_hash(case: Case) -> str:
-    """sha256 of the canonical JSON of the validated case: formatting and comments do not count."""
-    canon = json.dumps(case.model_dump(mode="json"), sort_keys=True, separators=(",", ":"))
+    """sha256 of the canonical JSON of the validated case: formatting and comments do not count,
+    nor do later-added fields left at their neutral default (:data:`HASH_NEUTRAL_DEFAULTS`)."""
+    canon = json.dumps(_canonical(case), sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(canon.encode()).hexdigest()
 
 

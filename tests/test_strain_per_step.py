@@ -81,3 +81,20 @@ def test_validate_says_what_was_derived(tmp_path):
     line = out.stdout.strip()
     assert line.startswith("ok t (") and "gdot = strain_per_step/dt" in line
     assert "I = " in line and "(derived)" in line and "strain per step 1e-06" in line
+
+
+def test_the_new_field_leaves_existing_hashes_alone():
+    """Committed results carry the hash of their case: a field added later must not change it
+    while unset, and must change it once set."""
+    from harness.caseio import HASH_NEUTRAL_DEFAULTS, case_hash
+
+    loaded = parse_case(GOOD, "x.yaml")
+    assert ("numerics", "strain_per_step") in HASH_NEUTRAL_DEFAULTS
+    import hashlib
+    import json
+
+    full = json.dumps(loaded.case.model_dump(mode="json"), sort_keys=True, separators=(",", ":"))
+    assert '"strain_per_step":null' in full          # the field is in the model ...
+    pre = full.replace(',"strain_per_step":null', "").replace('"strain_per_step":null,', "")
+    assert case_hash(loaded.case) == hashlib.sha256(pre.encode()).hexdigest()  # ... not in the hash
+    assert parse_case(PER_STEP, "x.yaml").hash != loaded.hash
