@@ -218,6 +218,10 @@ class Output(_Model):
     frame_strain: Optional[PositiveFloat] = Field(
         None, description="A frame every this much shear strain [-] (shear phase); give this or frame_steps.")
     contacts_every: int = Field(1, ge=1, description="Contacts are stored in every k-th frame [-].")
+    bursts_every: int = Field(
+        10, ge=0, description="A burst (the non-affine displacement at log-spaced steps, 1 step up to "
+                              "one frame interval, after a shear frame) starts at every shear frame "
+                              "whose number is a multiple of this and of contacts_every; 0: none [-].")
 
 
 class Numerics(_Model):

@@ -11,10 +11,18 @@ numbers count across phases. Contacts are stored in frames whose number is a mul
 half-step velocities v_{s-1/2}, spins, the cell ``H_s = (I + dt L) H`` that those positions
 belong to (YADE's hSize advanced by the pending prologue), the velocity gradient L in force,
 and the stress and contacts of the last force evaluation.
+
+Bursts (both engines): after each burst origin frame (``burst_origins``, see
+:func:`burst_schedule`) the engine records the non-affine displacement increment
+``s(origin + m steps) - s(origin)`` for every lag ``m`` of ``burst_lags`` (1 step up to below one
+frame interval), so that the tracer windows between one step and one frame are measured from the
+same quantity as the frame windows (``/bursts`` in :mod:`harness.trajectory`).
 """
 from __future__ import annotations
 
+import dataclasses
 import json
+import math
 from dataclasses import asdict, dataclass, field
 from typing import Literal, Optional
 
@@ -70,6 +78,8 @@ class RunPlan:
     checkpoint_every_s: float = 300.0
     initial_state: str = ""     # path of the .npz initial state (filled by the adapter)
     frames_dir: str = ""        # YADE: where to write frame_XXXXXX.npz (filled by the adapter)
+    burst_lags: tuple[int, ...] = ()     # steps after a burst origin at which s is recorded
+    burst_origins: tuple[int, ...] = ()  # frame numbers of the burst origins (shear frames)
     schema: str = field(default=PLAN_SCHEMA)
 
     @property
@@ -86,6 +96,8 @@ class RunPlan:
             raise ValueError(f"not a {PLAN_SCHEMA} plan (schema = {d.get('schema')!r})")
         d["material"] = MaterialPlan(**d["material"])
         d["phases"] = tuple(PhasePlan(**p) for p in d["phases"])
+        d["burst_lags"] = tuple(int(m) for m in d.get("burst_lags", ()))
+        d["burst_origins"] = tuple(int(f) for f in d.get("burst_origins", ()))
         return RunPlan(**d)
 
     def frame_steps(self) -> list[tuple[int, int, str]]:
@@ -98,6 +110,42 @@ class RunPlan:
                     out.append((step + k, len(out), ph.kind))
             step += ph.steps
         return out
+
+
+#: burst lags per decade of steps (log spaced; gaps never wider than 10**(1/5) = 0.2 decade)
+BURST_LAGS_PER_DECADE = 5
+
+
+def burst_lags(frame_every: int) -> tuple[int, ...]:
+    """Log-spaced step lags 1, 2, 3, 4, 6, 10, 16, 25, 40, 63, 100, ... below ``frame_every``.
+
+    Windows of a whole frame interval and longer come from the frames themselves."""
+    out: list[int] = []
+    k = 0
+    while True:
+        m = int(round(10.0 ** (k / BURST_LAGS_PER_DECADE)))
+        if m >= frame_every:
+            return tuple(out)
+        if not out or m > out[-1]:
+            out.append(m)
+        k += 1
+
+
+def burst_schedule(phases: tuple[PhasePlan, ...], frames: list[tuple[int, int, str]],
+                   bursts_every: int, contacts_every: int) -> tuple[tuple[int, ...], tuple[int, ...]]:
+    """(lags, origin frame numbers) of the bursts: origins are shear frames whose number is a
+    multiple of ``bursts_every`` and ``contacts_every`` (so that the contacts at the window start
+    are stored) and whose next frame is a shear frame further away than the longest lag."""
+    shear = [p for p in phases if p.kind == "shear"]
+    if bursts_every <= 0 or not shear:
+        return (), ()
+    lags = burst_lags(shear[0].frame_every)
+    if not lags:
+        return (), ()
+    every = bursts_every * contacts_every // math.gcd(bursts_every, contacts_every)
+    origins = [no for (step, no, kind), (step2, _, kind2) in zip(frames[:-1], frames[1:])
+               if kind == "shear" and kind2 == "shear" and no % every == 0 and step2 - step > lags[-1]]
+    return lags, tuple(origins)
 
 
 def _steps(amount: float, per_step: float, what: str) -> int:
@@ -138,7 +186,7 @@ def make_plan(case: Case, case_hash: str) -> RunPlan:
     m = case.material
     r_min, r_max = radius_bounds(case)
     verlet = 0.5 * r_min  # YADE's default verletDist (-0.5 = half the smallest radius), made explicit
-    return RunPlan(
+    plan = RunPlan(
         case=case.name, case_hash=case_hash, dt=dt,
         material=MaterialPlan(float(m.density), float(m.thickness), float(m.young),
                               float(m.poisson), m.friction_angle_rad),
@@ -146,6 +194,9 @@ def make_plan(case: Case, case_hash: str) -> RunPlan:
         skin=float(nu.skin) * mean_diameter(case), verlet_dist=verlet,
         lz=3.0 * (2.0 * r_max + 2.0 * verlet), threads=int(nu.threads), variant=nu.variant,
         checkpoint_every_s=float(nu.checkpoint_every_s))
+    lags, origins = burst_schedule(plan.phases, plan.frame_steps(), int(out.bursts_every),
+                                   int(out.contacts_every))
+    return dataclasses.replace(plan, burst_lags=lags, burst_origins=origins)
 
 
 def preparation_key(case: Case) -> dict:

@@ -24,8 +24,17 @@ Layout (H5MD 1.1 conventions; time-dependent elements are groups with ``step``, 
         pairs                     [M,2]  body ids i < j
         image                     [M,2]  integer image c: branch d = x_j + H c - x_i
         normal_force, shear_force [M,2]  force on body j (YADE convention), force units
+    /bursts/                      optional: short per-step records after sparse shear frames
+        lags                      [K]    steps after the origin (1, 2, 3, 4, 6, 10, ...; harness.run_plan)
+        origin_step, origin_time  [B]    step and time of each burst's origin (a frame with contacts)
+        nonaffine_increment       [B,K,N,2] float32  s(origin + lags[k]) - s(origin), s the
+                                         accumulated non-affine displacement (length); rounded
+                                         to float32 from float64 differences (relative 6e-8)
     /parameters                   attrs: format, format_version, engine, engine_version, case_hash,
                                   dt, lz, extra (JSON); dataset case_text
+
+The bursts give the tracer windows between one time step and one frame interval
+(harness.observables.bursts): everything the observables need is in the file.
 
 All frames share one ``step``/``time`` axis (the datasets are repeated per element, as H5MD
 allows). The file is written under ``trajectory.h5.partial`` and renamed when closed, so a reader
@@ -109,7 +118,7 @@ class TrajectoryWriter:
                  mass: np.ndarray, inertia: np.ndarray, case_text: str, case_hash: str,
                  engine: str, engine_version: str, dt: float, lz: float = 0.0,
                  extra: Optional[dict] = None, optional_fields: tuple[str, ...] = _OPTIONAL_N2,
-                 resume_after_step: Optional[int] = None):
+                 resume_after_step: Optional[int] = None, burst_lags: tuple[int, ...] = ()):
         self.path = Path(path)
         self.tmp = partial_path(self.path)
         self.n = int(n_particles)
@@ -121,10 +130,12 @@ class TrajectoryWriter:
         for name in self.optional_fields:
             if name not in _OPTIONAL_N2:
                 raise ValueError(f"unknown optional trajectory field {name!r}")
+        self.burst_lags = tuple(int(m) for m in burst_lags)
         if resume_after_step is not None and self.tmp.exists():
             self.f = h5py.File(self.tmp, "r+")
             self._check_own(self.f)
             self._truncate(int(resume_after_step))
+            self._truncate_bursts(int(resume_after_step))
             return
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.f = h5py.File(self.tmp, "w", libver="latest")
@@ -170,7 +181,40 @@ class TrajectoryWriter:
         par.attrs["lz"] = float(lz)
         par.attrs["extra"] = json.dumps(extra or {}, sort_keys=True)
         par.create_dataset("case_text", data=case_text, dtype=h5py.string_dtype("utf-8"))
+        if self.burst_lags:
+            bu = f.create_group("bursts")
+            bu.create_dataset("lags", data=np.asarray(self.burst_lags, np.int64))
+            bu.create_dataset("origin_step", shape=(0,), maxshape=(None,), dtype=np.int64, chunks=(1024,))
+            bu.create_dataset("origin_time", shape=(0,), maxshape=(None,), dtype=np.float64, chunks=(1024,))
+            k = len(self.burst_lags)
+            bu.create_dataset("nonaffine_increment", shape=(0, k, self.n, 2),
+                              maxshape=(None, k, self.n, 2), dtype=np.float32, chunks=(1, k, self.n, 2))
         f.flush()
+
+    # -- bursts ----------------------------------------------------------------------------------
+    def write_burst(self, *, origin_step: int, origin_time: float, increments: np.ndarray) -> None:
+        """Append one burst: ``increments`` [K,N,2] = s(origin + lags[k]) - s(origin) (length)."""
+        if "bursts" not in self.f:
+            raise ValueError("this trajectory was opened without burst_lags")
+        bu = self.f["bursts"]
+        inc = np.asarray(increments, np.float64)
+        if inc.shape != bu["nonaffine_increment"].shape[1:]:
+            raise ValueError(f"burst increments of shape {inc.shape}, expected "
+                             f"{bu['nonaffine_increment'].shape[1:]}")
+        _append_rows(bu["origin_step"], np.array([int(origin_step)], np.int64))
+        _append_rows(bu["origin_time"], np.array([float(origin_time)]))
+        _append_rows(bu["nonaffine_increment"], inc[None].astype(np.float32))
+
+    def _truncate_bursts(self, last_step: int) -> None:
+        """Drop the bursts from ``last_step`` on: they are recorded after their origin frame,
+        i.e. after the checkpoint a resume starts from."""
+        bu = self.f.get("bursts")
+        if bu is None:
+            return
+        keep = int(np.searchsorted(bu["origin_step"][...], last_step, side="left"))
+        for name in ("origin_step", "origin_time", "nonaffine_increment"):
+            bu[name].resize(keep, axis=0)
+        self.f.flush()
 
     # -- resume ----------------------------------------------------------------------------------
     def _check_own(self, f: h5py.File) -> None:
@@ -351,6 +395,28 @@ class Trajectory:
     def has(self, name: str) -> bool:
         """Whether the optional per-frame field ``name`` is stored."""
         return name in self.f["particles/discs"]
+
+    # -- bursts ----------------------------------------------------------------------------------
+    @property
+    def has_bursts(self) -> bool:
+        """Whether the file holds at least one burst (``/bursts``)."""
+        bu = self.f.get("bursts")
+        return bu is not None and bu["origin_step"].shape[0] > 0
+
+    @property
+    def burst_lags(self) -> np.ndarray:
+        """Steps after the origin of each burst record [K] (empty without bursts)."""
+        bu = self.f.get("bursts")
+        return bu["lags"][...] if bu is not None else np.zeros(0, np.int64)
+
+    @property
+    def burst_origin_step(self) -> np.ndarray:
+        bu = self.f.get("bursts")
+        return bu["origin_step"][...] if bu is not None else np.zeros(0, np.int64)
+
+    def burst_increment(self, b: int) -> np.ndarray:
+        """[K,N,2] non-affine increments of burst ``b`` (length units, float64)."""
+        return np.asarray(self.f["bursts/nonaffine_increment"][b], np.float64)
 
     # -- frames ----------------------------------------------------------------------------------
     def _frame(self, name: str, k: Union[int, slice]) -> np.ndarray:

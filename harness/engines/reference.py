@@ -5,6 +5,8 @@ time (``checkpoint.npz`` beside the partial trajectory); ``resume=True`` continu
 one, and the resumed run is bitwise identical to an uninterrupted one (the checkpoint holds every
 array the step loop reads, the neighbour list included). On a blow-up the last good state is
 saved as ``last_good.npz`` and the run stops with one line saying where and why.
+Bursts (``plan.burst_origins``/``burst_lags``) are recorded between a burst origin frame and the
+next frame (:func:`_burst`).
 """
 from __future__ import annotations
 
@@ -69,6 +71,23 @@ def _contacts(sim) -> ContactFrame:
     return ContactFrame(c["pairs"], c["image"], c["normal_force"], c["shear_force"])
 
 
+def _burst(sim, plan: RunPlan, writer: TrajectoryWriter) -> None:
+    """Record ``s(origin + m) - s(origin)`` at every burst lag ``m`` after the current step (a
+    burst origin frame). The steps are the same ones the run takes anyway, cut into more compiled
+    calls: the state after each call is what one call would give (tests/test_trajectory.py checks
+    the frames bitwise), so the dynamics do not change."""
+    import numpy as np
+
+    origin, t0 = sim.step, sim.time
+    s0 = sim.nonaffine.copy()
+    inc = np.empty((len(plan.burst_lags), sim.n, 2))
+    for k, m in enumerate(plan.burst_lags):
+        target = origin + int(m)
+        run_phase_steps(sim, _phase_at(plan, target), target - sim.step)
+        inc[k] = sim.nonaffine - s0
+    writer.write_burst(origin_step=origin, origin_time=t0, increments=inc)
+
+
 def run_reference(loaded: LoadedCase, plan: RunPlan, initial_state: Path, run_dir: Path, *,
                   resume: bool = False, on_frame=None) -> RunInfo:
     """Run the plan; returns what the dispatcher needs to write the summary."""
@@ -87,7 +106,8 @@ def run_reference(loaded: LoadedCase, plan: RunPlan, initial_state: Path, run_di
     writer_args = dict(n_particles=init.n, radius=init.radius, mass=init.mass, inertia=init.inertia,
                        case_text=loaded.text, case_hash=loaded.hash, engine="reference",
                        engine_version=version, dt=plan.dt, lz=plan.lz,
-                       extra={"skin": plan.skin, "variant": plan.variant, "threads": plan.threads})
+                       extra={"skin": plan.skin, "variant": plan.variant, "threads": plan.threads},
+                       burst_lags=plan.burst_lags)
     next_frame = 0
     sim = None
     if resume and ckpt.exists() and partial_path(traj).exists():
@@ -116,7 +136,10 @@ def run_reference(loaded: LoadedCase, plan: RunPlan, initial_state: Path, run_di
                    desc=f"reference {loaded.case.name}", leave=False, file=sys.stderr)
     last_ckpt = time.perf_counter()
     try:
+        origins = set(plan.burst_origins)
         for step, frame_no, kind in schedule[next_frame:]:
+            if frame_no - 1 in origins:
+                _burst(sim, plan, writer)
             if step > sim.step:
                 run_phase_steps(sim, _phase_at(plan, step), step - sim.step)
             contacts = _contacts(sim) if frame_no % plan.contacts_every == 0 else None
