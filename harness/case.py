@@ -254,6 +254,8 @@ class Analysis(_Model):
         None, description="Window of the 'flatness_short' check [strain]; None: one time step "
                           "(the one-step fluctuating velocities; the paper's finest resolution).")
     flatness_long_tau: PositiveFloat = Field(0.2, description="Window of the 'flatness_long' check [strain].")
+    pdf_taus: tuple[PositiveFloat, PositiveFloat] = Field(
+        (1e-3, 1e-1), description="Windows of the two velocity pdfs (paper Fig. 2) [strain].")
     spectrum_grid: PositiveFloat = Field(0.5, description="Grid spacing of the velocity field [mean diameters].")
     spectrum_k_min: Optional[PositiveFloat] = Field(None, description="Fit range start [1/D]; None: D/L.")
     spectrum_k_max: PositiveFloat = Field(0.5, description="Fit range end [1/D].")

@@ -12,10 +12,13 @@ computed, ``{"value": null, "stderr": null, "reason": "..."}``; no NaN anywhere)
         "friction_coefficient":        {value, stderr, error_method, n_blocks, dof,
                                         block_strain, ci95, n_samples},
         "flatness":                    {tau: [..], x: [..], y: [..], x_stderr, y_stderr, ...},
-        "flatness_short", "flatness_long": {value, stderr, tau, x, y, ...},
+        "flatness_short", "flatness_long", "flatness_step":
+                                       {value (F of v_y), stderr, tau, x, y, x_stderr, y_stderr,
+                                        mean, mean_stderr, source, ...},
         "spectral_exponent":           {value, stderr, k_min, k_max, components: {...}},
         "diffusion_exponent",
-        "diffusion_exponent_single":   {value, stderr, tau_min, tau_max, x: {..}, y: {..}}},
+        "diffusion_exponent_single":   {value, stderr, tau_min, tau_max, x: {..}, y: {..},
+                                        per_decade: [{tau_min, tau_max, value, stderr | reason}]}},
      "curves": {"contact_number_histogram", "spectrum", "pair_dispersion",
                 "single_dispersion", "pdf": {"short", "long"},
                 "snapshot", "particle_path"  (report Figs. 1 and 5: harness.observables.figure_data)},
@@ -32,7 +35,6 @@ import numpy as np
 
 from harness.atomic import write_json_atomic
 from harness.case import Analysis as AnalysisSettings
-from harness.observables.step_flatness import StepFlatness
 from harness.stats import JACKKNIFE, Estimate
 
 SCHEMA = "harness.summary/1"
@@ -108,16 +110,15 @@ def analyse_trajectory(traj, settings: Optional[AnalysisSettings] = None,
     na = NonAffineDisplacement("auto", steady).compute(traj)
     clock.lap("nonaffine_displacement")
     tracers = TracerVelocities(a.tau_min, a.tau_max, a.n_tau,
-                               extra_taus=(a.flatness_short_tau, a.flatness_long_tau),
+                               extra_taus=(a.flatness_short_tau, a.flatness_long_tau, *a.pdf_taus),
                                n_blocks=nb, nonaffine=na).compute(traj)
     clock.lap("tracer_velocities")
     notes += [f"tracer velocities: {n}" for n in tracers.notes]
-    step_flat = StepFlatness(nb, steady).compute(traj)
-    clock.lap("step_flatness")
+    bursts = tracers.bursts
     fit_lo = a.diffusion_tau_min if a.diffusion_tau_min is not None else a.tau_min
     fit_hi = a.diffusion_tau_max if a.diffusion_tau_max is not None else a.tau_max
     pairs = PairDispersion(a.tau_min, a.tau_max, a.n_tau, fit_lo, fit_hi, nb,
-                           nonaffine=na).compute(traj)
+                           nonaffine=na, bursts=bursts).compute(traj)
     clock.lap("pair_dispersion")
     notes += [f"pair dispersion: {n}" for n in pairs.notes]
     single = SingleParticleDispersion(a.tau_min, a.tau_max, a.n_tau, fit_lo, fit_hi, nb,
@@ -131,6 +132,7 @@ def analyse_trajectory(traj, settings: Optional[AnalysisSettings] = None,
     fse = tracers.flatness_stderr
     flatness = {"tau": tracers.tau, "x": fl["x"], "y": fl["y"], "x_stderr": fse["x"],
                 "y_stderr": fse["y"], "mean": fl["mean"], "mean_stderr": fse["mean"],
+                "source": [str(x) for x in tracers.source],
                 "n_origins": tracers.n_origins, "block_strain": tracers.block_strain,
                 "error_method": JACKKNIFE, "n_blocks": nb}
     if tracers.reason:
@@ -148,6 +150,7 @@ def analyse_trajectory(traj, settings: Optional[AnalysisSettings] = None,
         d.setdefault("tau_max", disp.fit_range[1])
         d["x"] = _short(disp.alpha_x)
         d["y"] = _short(disp.alpha_y)
+        d["per_decade"] = disp.alpha_per_decade
         return d
 
     observables = {
@@ -163,10 +166,10 @@ def analyse_trajectory(traj, settings: Optional[AnalysisSettings] = None,
         "diffusion_exponent": alpha_dict(pairs),
         "diffusion_exponent_single": alpha_dict(single),
     }
-    step = _est_dict(step_flat.flatness)
-    step.update({"tau": step_flat.tau, "x": step_flat.flatness_x.value, "y": step_flat.flatness_y.value,
-                 "x_stderr": step_flat.flatness_x.stderr, "y_stderr": step_flat.flatness_y.stderr,
-                 "source": step_flat.source, "window": "one time step"})
+    # the first point of the flatness curve: one time step (bursts' first lag, else the stored
+    # one-step velocities)
+    step = _est_dict(tracers.flatness_at(None))
+    step["window"] = "one time step"
     observables["flatness_step"] = step
     if a.flatness_short_tau is None:
         # the paper's finest resolution is one time step (tau = 1e-7): so is ours by default
@@ -179,8 +182,9 @@ def analyse_trajectory(traj, settings: Optional[AnalysisSettings] = None,
 
     def pdf_at(tau: Optional[float]) -> Optional[dict]:
         i = tracers.index_of(tau)
-        if i is None:
-            return {"reason": f"window {tau} not available", "tau": tau}
+        if i is None or not np.all(np.isfinite(tracers.pdf[i])):
+            why = tracers.flatness_at(tau).reason if i is None else "no histogram at one step without bursts"
+            return {"reason": f"not computed: {why}", "tau": tau}
         return {"tau": float(tracers.tau[i]), "v_over_rms": tracers.pdf_centers,
                 "x": tracers.pdf[i, :, 0], "y": tracers.pdf[i, :, 1],
                 "v_rms": tracers.v_rms[i], "flatness_y": float(tracers.flatness["y"][i]),
@@ -189,7 +193,8 @@ def analyse_trajectory(traj, settings: Optional[AnalysisSettings] = None,
     def disp_curve(disp) -> dict:
         return {"tau": disp.tau, "x": disp.lam[:, 0], "y": disp.lam[:, 1],
                 "x_stderr": disp.lam_stderr[:, 0], "y_stderr": disp.lam_stderr[:, 1],
-                "n_origins": disp.n_origins, "unit": "D"}
+                "n_origins": disp.n_origins, "unit": "D", "source": [str(x) for x in disp.source],
+                "local_slope": disp.local_slope}
 
     curves = {
         "contact_number_histogram": {"n": n_hist, "fraction": p_hist},
@@ -197,12 +202,12 @@ def analyse_trajectory(traj, settings: Optional[AnalysisSettings] = None,
                      "unit_k": "1/D", "unit_E": "(gdot D)^2 D"},
         "pair_dispersion": {**disp_curve(pairs), "mean_pairs_per_origin": pairs.n_pairs},
         "single_dispersion": disp_curve(single),
-        "pdf": {"short": pdf_at(a.flatness_short_tau), "long": pdf_at(a.flatness_long_tau)},
+        "pdf": {"short": pdf_at(a.pdf_taus[0]), "long": pdf_at(a.pdf_taus[1])},
     }
     from harness.observables import figure_data
 
     short_i = tracers.index_of(a.flatness_short_tau)
-    short_lag = int(tracers.lags[short_i]) if short_i is not None else 1
+    short_lag = max(1, int(round(tracers.lags[short_i]))) if short_i is not None else 1
     curves["snapshot"] = figure_data.snapshot(traj, na, window_frames=short_lag)
     curves["particle_path"] = figure_data.particle_path(traj, na)
     clock.lap("figure_data")

@@ -52,16 +52,21 @@ def test_gaussian_tracer_velocities_have_zero_flatness(tmp_path):
         tv = TracerVelocities(tau_max=1.0, n_tau=12, steady=0.0).compute(traj)
     F, se = tv.flatness, tv.flatness_stderr
     print("Gaussian F_x:", np.round(F["x"], 3), "\n           se:", np.round(se["x"], 3))
-    assert tv.lags[0] == 1 and tv.tau[-1] == pytest.approx(1.0)
+    # no bursts in this file: the one-step window (stored fluctuating velocities) comes first
+    fr = tv.source == "frames"
+    assert list(tv.source[:1]) == ["step"] and fr[1:].all()
+    assert tv.lags[fr][0] == 1 and tv.tau[-1] == pytest.approx(1.0)
     for c in ("x", "y"):
         assert np.all(np.abs(F[c]) < 4 * se[c]), c
     short = tv.flatness_at(None)
+    assert short.extra["source"] == "step" and short.extra["component"] == "y"
     assert abs(short.value) < 3 * short.stderr and short.stderr < 0.02
     # rms of v/v_rms is 1 and the pdf at 0 is the Gaussian's 1/sqrt(2 pi)
-    p0 = tv.pdf[0, tv.pdf.shape[1] // 2, :]
+    pdf = tv.pdf[fr]
+    p0 = pdf[0, pdf.shape[1] // 2, :]
     assert np.allclose(p0, 1 / math.sqrt(2 * math.pi), rtol=0.03)
     w = tv.pdf_centers[1] - tv.pdf_centers[0]
-    assert np.allclose(tv.pdf.sum(axis=1) * w, 1.0, atol=1e-3)   # mass beyond 8 rms ~ 1e-15
+    assert np.allclose(pdf.sum(axis=1) * w, 1.0, atol=1e-3)   # mass beyond 8 rms ~ 1e-15
 
 
 def test_laplace_tracer_velocities_have_flatness_3_over_lag(tmp_path):
@@ -73,14 +78,16 @@ def test_laplace_tracer_velocities_have_flatness_3_over_lag(tmp_path):
     with Trajectory(path) as traj:
         tv = TracerVelocities(tau_max=1.0, n_tau=12, steady=0.0).compute(traj)
     c_n = ((1 - 1 / n) ** 4 + (n - 1) / n ** 4) / (1 - 1 / n) ** 2
-    expected = 3.0 / tv.lags * c_n
+    fr = tv.source == "frames"
+    expected = 3.0 / tv.lags[fr] * c_n
     F, se = tv.flatness, tv.flatness_stderr
-    print("Laplace F_y:", np.round(F["y"], 3), "\nexpected:   ", np.round(expected, 3),
-          "\nse:         ", np.round(se["y"], 3))
+    print("Laplace F_y:", np.round(F["y"][fr], 3), "\nexpected:   ", np.round(expected, 3),
+          "\nse:         ", np.round(se["y"][fr], 3))
     for c in ("x", "y"):
-        assert np.all(np.abs(F[c] - expected) < 4 * se[c]), c
-    short = tv.flatness_at(None)
-    assert abs(short.value - expected[0]) < 3 * short.stderr and short.stderr < 0.1
+        assert np.all(np.abs(F[c][fr] - expected) < 4 * se[c][fr]), c
+    one = tv.flatness_at(0.01)   # one frame: F of v_y, x beside
+    assert abs(one.value - expected[0]) < 3 * one.stderr and one.stderr < 0.1
+    assert one.extra["x"] == pytest.approx(F["x"][fr][0])
 
 
 # ------------------------------------------------------------------------------------ dispersion
@@ -107,8 +114,9 @@ def test_single_particle_dispersion_reuses_tracer_sums(tmp_path):
         a = SingleParticleDispersion(tau_max=1.0, n_tau=8, nonaffine=na, tracers=tv).compute(traj)
         b = SingleParticleDispersion(tau_max=1.0, n_tau=8, nonaffine=na).compute(traj)
     assert np.allclose(a.lam, b.lam, rtol=1e-12) and a.alpha.value == pytest.approx(b.alpha.value)
-    # lambda is tau times the rms tracer velocity
-    assert np.allclose(a.lam, tv.v_rms * tv.tau[:, None], rtol=1e-12)
+    # lambda is tau times the rms tracer velocity (the frame windows; no bursts in this file)
+    fr = tv.source == "frames"
+    assert np.allclose(a.lam, tv.v_rms[fr] * tv.tau[fr, None], rtol=1e-12)
 
 
 def test_ballistic_motion_gives_alpha_one(tmp_path):
@@ -491,7 +499,15 @@ def test_summary_layout_and_json(tmp_path):
     assert o["coordination"]["value"] == pytest.approx(2 * 2 * 200 / 200, rel=0.05)
     c = d["curves"]
     assert len(c["spectrum"]["k_along"]) == len(c["spectrum"]["along_x"])
-    assert c["pdf"]["short"]["tau"] == pytest.approx(0.005) and len(c["pdf"]["long"]["y"]) == 81
+    # Fig. 2 at the paper's 1e-3 and 1e-1: 1e-3 is below this file's frame (0.005) and it has
+    # no bursts, so that pdf is "not computed" with the reason, never a silent gap
+    assert c["pdf"]["short"]["tau"] == pytest.approx(1e-3) and "y" not in c["pdf"]["short"]
+    assert c["pdf"]["short"]["reason"].startswith("not computed:")
+    assert c["pdf"]["long"]["tau"] == pytest.approx(0.1) and len(c["pdf"]["long"]["y"]) == 81
+    # the one-step window is the first point of the flatness curve, F of v_y headlines
+    assert o["flatness"]["source"][0] == "step" and o["flatness"]["tau"][0] == o["flatness_step"]["tau"]
+    assert o["flatness_step"]["value"] == o["flatness"]["y"][0] == o["flatness_short"]["value"]
+    assert o["flatness_long"]["value"] == o["flatness_long"]["y"]
     assert "NaN" not in out.read_text()
 
 

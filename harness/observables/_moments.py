@@ -17,6 +17,14 @@ from harness.stats import block_edges, log_spaced_lags
 CHUNK_VALUES = 4_000_000     # values per temporary difference array (~32 MB of float64)
 
 
+def flatness_from_sums(t: np.ndarray) -> np.ndarray:
+    """[Fx, Fy, (Fx+Fy)/2] from pooled sums (s2x, s2y, s4x, s4y, n)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        fx = t[2] * t[4] / (t[0] * t[0]) - 3.0
+        fy = t[3] * t[4] / (t[1] * t[1]) - 3.0
+    return np.array([fx, fy, 0.5 * (fx + fy)])
+
+
 def choose_lags(interval: float, n_frames: int, n_origins_of_lag, *, tau_min: Optional[float],
                 tau_max: float, n_tau: int, extra_taus: Sequence[float] = (), n_blocks: int = 8
                 ) -> tuple[np.ndarray, list[str]]:

@@ -1,94 +1,161 @@
 """Dispersion: ``lambda(tau)`` of pairs in contact and of single particles (paper Fig. 6).
 
-* Pairs: for every steady-state contact frame (the window start) and every pair (i, j) in
+* Pairs: for every steady-state window start with stored contacts and every pair (i, j) in
   contact there, the relative non-affine displacement over the window
   ``r_ij = [ds_j(t+tau) - ds_j(t)] - [ds_i(t+tau) - ds_i(t)]``; ``lambda_c = sqrt(<r_c^2>)``
   per component (in D), pooled over pairs and origins.
 * Single particles: ``lambda_c = sqrt(<[ds_i(t+tau) - ds_i(t)]_c^2>)`` over particles and every
   time origin.
+* Windows: from the finest resolution the file holds to ``tau_max``: the bursts below one frame
+  (harness.observables.bursts; one step, 2, 3, 4, 6, 10, ... steps), else for single particles
+  the one-step window, then whole frame lags (log spaced, as for the tracer velocities).
 * The exponent ``alpha`` of ``lambda ~ tau^alpha``: least squares of ``log lambda`` on
-  ``log tau`` over the windows in ``[fit_tau_min, fit_tau_max]``, for x, y and for
-  ``lambda = sqrt((lambda_x^2 + lambda_y^2)/2)`` (the headline value), with the block jackknife
-  error over time origins (the same blocks at every window).
-Windows: as for the tracer velocities (log spaced whole-frame lags).
+  ``log tau`` over the windows in ``[fit_tau_min, fit_tau_max]`` (fixed in the case before the
+  run), for x, y and for ``lambda = sqrt((lambda_x^2 + lambda_y^2)/2)`` (the headline value),
+  with the block jackknife error over time origins (block ``b`` of the burst origins and of the
+  frame origins span about the same strain, so one jackknife runs over windows of both kinds).
+  Also per decade (``alpha_per_decade``: each decade ``[10^k, 10^(k+1)]`` with at least
+  ``MIN_FIT_POINTS`` windows) and the local slope ``d ln lambda / d ln tau`` between windows at
+  least ``SLOPE_DECADES`` apart (``local_slope``), each with its jackknife error.
+A range the data cannot support gives a reason ("not computed: ..."), never a NaN value.
 """
 from __future__ import annotations
 
+import math
 from typing import Any, Optional
 
 import numpy as np
 
 from harness.observables._base import Analysis, result
 from harness.observables._moments import choose_lags, displacement_moments, pair_moments
+from harness.observables.bursts import BurstWindows
 from harness.observables.nonaffine import resolve_nonaffine
 from harness.stats import Estimate, estimate_from_jackknife, jackknife, loglog_slope
 from harness.trajectory import Trajectory
 
 MIN_FIT_POINTS = 3
+SLOPE_DECADES = 0.19   # local slopes between windows about 0.2 decade apart (the burst spacing)
+_TOL = 1e-9
+
+
+def _lam_xy(t: np.ndarray) -> np.ndarray:
+    """[lambda_x, lambda_y, lambda_xy] from pooled [.., 3] sums (sx, sy, count)."""
+    return np.stack([np.sqrt(t[..., 0] / t[..., 2]), np.sqrt(t[..., 1] / t[..., 2]),
+                     np.sqrt(0.5 * (t[..., 0] + t[..., 1]) / t[..., 2])], axis=-1)
 
 
 class _Dispersion(Analysis):
-    _count_col = 2
     _label = "dispersion"
 
     def __init__(self, tau_min: Optional[float] = None, tau_max: float = 1.0, n_tau: int = 20,
                  fit_tau_min: Optional[float] = None, fit_tau_max: Optional[float] = None,
-                 n_blocks: int = 8, steady: Any = None, nonaffine: Any = None):
+                 n_blocks: int = 8, steady: Any = None, nonaffine: Any = None, bursts: Any = None):
         self.tau_min, self.tau_max, self.n_tau = tau_min, float(tau_max), int(n_tau)
         self.fit_tau_min, self.fit_tau_max = fit_tau_min, fit_tau_max
         self.n_blocks = int(n_blocks)
-        self.steady, self.nonaffine = steady, nonaffine
+        self.steady, self.nonaffine, self.bursts = steady, nonaffine, bursts
 
-    # subclasses fill self._sums [T, nb, 3] (sx, sy, count) and self._lags
-    def _finish(self, interval: float) -> None:
-        lags = self._lags
-        self._tau = lags * interval if lags.size else np.zeros(0)
-        tot = self._sums.sum(axis=1) if lags.size else np.zeros((0, 3))
+    def _bursts(self, traj: Trajectory, st) -> BurstWindows:
+        bw = self.bursts if isinstance(self.bursts, BurstWindows) else BurstWindows(self.n_blocks, None, st)
+        if not bw.computed:
+            bw.compute(traj)
+        self.bursts = bw
+        return bw
+
+    # subclasses fill self._tau [T], self._sums [T, nb, 3] (sx, sy, count), self._n_orig [T],
+    # self._reason, self._notes, self._origin_strain
+    def _finish(self) -> None:
+        tau = self._tau
+        nl = tau.size
+        tot = self._sums.sum(axis=1) if nl else np.zeros((0, 3))
         with np.errstate(divide="ignore", invalid="ignore"):
             self._lam = np.sqrt(tot[:, 0:2] / tot[:, 2:3])
-        nl = lags.size
         self._lam_se = np.full((nl, 2), np.nan)
         for li in range(nl):
             s = self._sums[li]
             s = s[s[:, 2] > 0]
             _, self._lam_se[li], _ = jackknife(s, lambda t: np.sqrt(t[0:2] / t[2]))
-        lo = self.tau_min if self.fit_tau_min is None else self.fit_tau_min
-        lo = interval if lo is None else lo
-        hi = self.tau_max if self.fit_tau_max is None else self.fit_tau_max
-        self._fit_range = (float(lo), float(hi))
-        tol = 1e-9
-        sel = (self._tau >= lo * (1 - tol)) & (self._tau <= hi * (1 + tol))
-        self._fit_sel = sel
-        self._alpha = {}
-        if self._reason is None and np.count_nonzero(sel) < MIN_FIT_POINTS:
-            self._fit_reason = (f"fewer than {MIN_FIT_POINTS} windows in the fit range "
-                                f"[{lo:.4g}, {hi:.4g}] strain (available: "
-                                f"{', '.join(f'{t:.3g}' for t in self._tau) or 'none'})")
-        else:
-            self._fit_reason = self._reason
-        if self._fit_reason is None:
-            taus = self._tau[sel]
-            sums = self._sums[sel]                      # [Tf, nb, 3]
-            good = np.all(sums[:, :, 2] > 0, axis=0)    # blocks present at every fitted window
-            sums = sums[:, good]
+        lo = self.fit_tau_min if self.fit_tau_min is not None else self.tau_min
+        lo = float(lo) if lo is not None else (float(tau[0]) if nl else 0.0)
+        hi = float(self.tau_max if self.fit_tau_max is None else self.fit_tau_max)
+        self._fit_range = (lo, hi)
+        self._fit_sel = (tau >= lo * (1 - _TOL)) & (tau <= hi * (1 + _TOL))
+        fit, self._fit_reason = self._fit(lo, hi)
+        self._alpha = fit
+        self._per_decade = self._decades()
+        self._slope = self._local_slopes()
 
-            def slopes(t: np.ndarray) -> np.ndarray:   # t: [Tf, 3] pooled
-                lx = np.sqrt(t[:, 0] / t[:, 2])
-                ly = np.sqrt(t[:, 1] / t[:, 2])
-                lxy = np.sqrt(0.5 * (t[:, 0] + t[:, 1]) / t[:, 2])
-                return np.array([loglog_slope(taus, lx), loglog_slope(taus, ly),
-                                 loglog_slope(taus, lxy)])
+    def _fit(self, lo: float, hi: float) -> tuple[dict, Optional[str]]:
+        """Estimates of alpha (keys x, y, xy) over [lo, hi], or a reason."""
+        if self._reason is not None:
+            return {}, self._reason
+        sel = (self._tau >= lo * (1 - _TOL)) & (self._tau <= hi * (1 + _TOL))
+        if np.count_nonzero(sel) < MIN_FIT_POINTS:
+            have = ", ".join(f"{t:.3g}" for t in self._tau) or "none"
+            return {}, (f"fewer than {MIN_FIT_POINTS} windows in the fit range [{lo:.4g}, {hi:.4g}] "
+                        f"strain (measured windows: {have})")
+        taus = self._tau[sel]
+        sums = self._sums[sel]
+        good = np.all(sums[:, :, 2] > 0, axis=0)       # blocks present at every fitted window
+        sums = sums[:, good]
 
-            per_block = np.moveaxis(sums, 1, 0)         # [nb', Tf, 3]
-            a, se, _ = jackknife(per_block, slopes)
-            n_samp = int(sums[:, :, 2].sum())
-            bstrain = float(np.mean(self._n_orig[sel] / max(1, good.sum())) * self._origin_strain)
-            base = {"tau_min": self._fit_range[0], "tau_max": self._fit_range[1],
-                    "fit_taus": [float(t) for t in taus]}
-            for i, key in enumerate(("x", "y", "xy")):
-                self._alpha[key] = estimate_from_jackknife(
-                    a[i], se[i], n_blocks=int(good.sum()), n_samples=n_samp, block_strain=bstrain,
-                    extra=dict(base))
+        def slopes(t: np.ndarray) -> np.ndarray:       # t: [Tf, 3] pooled
+            lam = _lam_xy(t)
+            return np.array([loglog_slope(taus, lam[:, c]) for c in range(3)])
+
+        a, se, _ = jackknife(np.moveaxis(sums, 1, 0), slopes)
+        n_samp = int(sums[:, :, 2].sum())
+        bstrain = float(self._origin_strain)
+        base = {"tau_min": lo, "tau_max": hi, "fit_taus": [float(t) for t in taus]}
+        out = {key: estimate_from_jackknife(a[i], se[i], n_blocks=int(good.sum()), n_samples=n_samp,
+                                            block_strain=bstrain, extra=dict(base))
+               for i, key in enumerate(("x", "y", "xy"))}
+        if not np.isfinite(a[2]):
+            return {}, f"the fit over [{lo:.4g}, {hi:.4g}] strain is not finite (empty windows)"
+        return out, None
+
+    def _decades(self) -> list[dict]:
+        """alpha (x/y mean) per decade [10^k, 10^(k+1)] of the measured windows."""
+        if self._reason is not None or self._tau.size == 0:
+            return []
+        out = []
+        k0 = math.floor(math.log10(self._tau[0]) + _TOL)
+        k1 = math.ceil(math.log10(self._tau[-1]) - _TOL)
+        for k in range(k0, k1):
+            lo, hi = 10.0 ** k, 10.0 ** (k + 1)
+            fit, why = self._fit(lo, hi)
+            row = {"tau_min": lo, "tau_max": hi}
+            if why is None:
+                e = fit["xy"]
+                row.update(value=e.value, stderr=e.stderr, n_windows=len(e.extra["fit_taus"]))
+            else:
+                row.update(value=None, stderr=None, reason=f"not computed: {why}")
+            out.append(row)
+        return out
+
+    def _local_slopes(self) -> dict:
+        """d ln lambda / d ln tau between window i and the first window >= SLOPE_DECADES above."""
+        tau, sums = self._tau, self._sums
+        mids, vals, ses = [], [], []
+        if self._reason is None:
+            for i in range(tau.size):
+                j = np.flatnonzero(np.log10(tau / tau[i]) >= SLOPE_DECADES - _TOL)
+                if j.size == 0:
+                    break
+                j = int(j[0])
+                pair = sums[[i, j]]
+                good = np.all(pair[:, :, 2] > 0, axis=0)
+                dl = math.log(tau[j] / tau[i])
+
+                def slope(t: np.ndarray) -> np.ndarray:    # t: [2, 3]
+                    lam = _lam_xy(t)[:, 2]
+                    return np.array([math.log(lam[1] / lam[0]) / dl if np.all(lam > 0) else np.nan])
+
+                v, se, _ = jackknife(np.moveaxis(pair[:, good], 1, 0), slope)
+                mids.append(math.sqrt(tau[i] * tau[j]))
+                vals.append(float(v[0]))
+                ses.append(float(se[0]))
+        return {"tau": np.array(mids), "slope": np.array(vals), "stderr": np.array(ses)}
 
     # -- results ---------------------------------------------------------------------------------
     @result
@@ -108,9 +175,24 @@ class _Dispersion(Analysis):
     def n_origins(self) -> np.ndarray:
         return self._n_orig
 
+    @result
+    def source(self) -> np.ndarray:
+        """'bursts', 'step' or 'frames' per window."""
+        return self._source
+
+    @result
+    def local_slope(self) -> dict:
+        """{'tau' (geometric mid-points), 'slope', 'stderr'} of d ln lambda / d ln tau (x/y mean)."""
+        return self._slope
+
+    @result
+    def alpha_per_decade(self) -> list:
+        """[{tau_min, tau_max, value, stderr, n_windows | reason}] per decade of the windows."""
+        return list(self._per_decade)
+
     def _alpha_est(self, key: str) -> Estimate:
         if self._fit_reason is not None:
-            return Estimate.missing(self._fit_reason, tau_min=self._fit_range[0],
+            return Estimate.missing(f"not computed: {self._fit_reason}", tau_min=self._fit_range[0],
                                     tau_max=self._fit_range[1])
         return self._alpha[key]
 
@@ -162,10 +244,11 @@ class _Dispersion(Analysis):
 class PairDispersion(_Dispersion):
     """``lambda(tau)`` of pairs in contact at the window start, and its exponent ``alpha``.
 
-    Parameters: ``tau_min``/``tau_max``/``n_tau`` (windows), ``fit_tau_min``/``fit_tau_max``
-    (fit range; default the window range), ``n_blocks``, ``steady``, ``nonaffine``.
-    Results: ``tau``, ``lam`` [T,2], ``lam_stderr``, ``alpha`` / ``alpha_x`` / ``alpha_y``
-    (:class:`harness.stats.Estimate`), ``n_origins``, ``n_pairs`` (mean pairs per origin).
+    Parameters: ``tau_min``/``tau_max``/``n_tau`` (frame windows), ``fit_tau_min``/``fit_tau_max``
+    (fit range; default the window range), ``n_blocks``, ``steady``, ``nonaffine``, ``bursts``
+    (a :class:`BurstWindows` to reuse). Results: ``tau``, ``lam`` [T,2], ``lam_stderr``,
+    ``alpha`` / ``alpha_x`` / ``alpha_y`` (:class:`harness.stats.Estimate`), ``alpha_per_decade``,
+    ``local_slope``, ``n_origins``, ``n_pairs`` (mean pairs per frame origin), ``source``.
     """
 
     _label = "pairs in contact at the window start"
@@ -199,13 +282,26 @@ class PairDispersion(_Dispersion):
         if self._reason is None and lags.size == 0:
             self._reason = f"fewer than {self.n_blocks} contact frames usable as window starts"
         self._notes = notes
-        self._lags = lags
         mom = pair_moments(ds, origins, pairs, lags, self.n_blocks)
-        self._sums = mom["sums"]
-        self._n_orig = mom["n_origins"]
-        gaps = np.diff(origins)
-        self._origin_strain = float(np.mean(gaps) * interval) if gaps.size else float(interval or 0)
-        self._finish(interval if interval == interval else 0.0)
+        tau, sums, n_orig = [lags * interval if lags.size else np.zeros(0)], [mom["sums"]], [mom["n_origins"]]
+        source = ["frames"] * lags.size
+        if self._reason is None:
+            bw = self._bursts(traj, st)
+            if bw.available and bw.n_pairs > 0:
+                keep = bw.tau < interval * (1 - _TOL)
+                tau.insert(0, bw.tau[keep])
+                sums.insert(0, bw.pair_sums[keep])
+                n_orig.insert(0, np.full(int(keep.sum()), bw.n_origins))
+                source = ["bursts"] * int(keep.sum()) + source
+            else:
+                self._notes.append(f"windows below one frame not measured: {bw.reason or 'no contacts at the burst origins'}")
+        self._tau = np.concatenate(tau)
+        self._sums = np.concatenate(sums, axis=0)
+        self._n_orig = np.concatenate(n_orig).astype(np.int64)
+        self._source = np.array(source, dtype=object)
+        strain = traj.strain[frames] if frames.size else np.zeros(1)
+        self._origin_strain = float(strain[-1] - strain[0]) / self.n_blocks if strain.size > 1 else 0.0
+        self._finish()
         return self._done()
 
     @result
@@ -217,7 +313,8 @@ class SingleParticleDispersion(_Dispersion):
     """``lambda(tau)`` of single particles (rms non-affine displacement) and its exponent.
 
     Same parameters as :class:`PairDispersion`, plus ``tracers``: a computed
-    :class:`harness.observables.TracerVelocities` on the same windows whose sums are reused.
+    :class:`harness.observables.TracerVelocities` whose windows (one step to ``tau_max``) and
+    sums are reused; without it the frame windows and the bursts are computed here.
     """
 
     _label = "single particles"
@@ -233,23 +330,41 @@ class SingleParticleDispersion(_Dispersion):
         ds = na.displacement
         nf = ds.shape[0]
         self._reason = st.reason
-        lags, notes = choose_lags(st.interval, nf, lambda m: nf - m, tau_min=self.tau_min,
-                                  tau_max=self.tau_max, n_tau=self.n_tau, n_blocks=self.n_blocks)
-        if self._reason is None and lags.size == 0:
-            self._reason = "no window fits in the steady state with enough time origins"
-        self._notes = notes
-        self._lags = lags
         tr = self.tracers
-        if (tr is not None and tr.computed and tr.nonaffine is na and lags.size
-                and np.all(np.isin(lags, tr.lags))):
-            idx = np.searchsorted(tr.lags, lags)
-            s5 = tr.block_sums[idx]
-            n_orig = tr.n_origins[idx]
+        self._notes = []
+        if tr is not None and tr.computed and tr.nonaffine is na:
+            # displacement windows only: the one-step window of a file without bursts is built
+            # from velocities, not from s (the dispersion starts at the bursts, else at one frame)
+            keep = tr.source != "step"
+            self._tau = tr.tau[keep]
+            s5 = tr.block_sums[keep]
+            self._n_orig = tr.n_origins[keep]
+            self._source = tr.source[keep]
+            if self._reason is None and tr.reason:
+                self._reason = tr.reason
         else:
+            lags, notes = choose_lags(st.interval, nf, lambda m: nf - m, tau_min=self.tau_min,
+                                      tau_max=self.tau_max, n_tau=self.n_tau, n_blocks=self.n_blocks)
+            self._notes = notes
             mom = displacement_moments(ds, lags, self.n_blocks, fourth=False)
-            s5, n_orig = mom["sums"], mom["n_origins"]
-        self._sums = s5[:, :, [0, 1, 4]]
-        self._n_orig = n_orig
-        self._origin_strain = float(st.interval) if st.interval == st.interval else 0.0
-        self._finish(st.interval if st.interval == st.interval else 0.0)
+            tau, s5, n_orig = [lags * st.interval], [mom["sums"]], [mom["n_origins"]]
+            source = ["frames"] * lags.size
+            if self._reason is None:
+                bw = self._bursts(traj, st)
+                if bw.available:
+                    keep = bw.tau < st.interval * (1 - _TOL)
+                    tau.insert(0, bw.tau[keep])
+                    s5.insert(0, bw.sums[keep])
+                    n_orig.insert(0, np.full(int(keep.sum()), bw.n_origins))
+                    source = ["bursts"] * int(keep.sum()) + source
+            self._tau = np.concatenate(tau)
+            s5 = np.concatenate(s5, axis=0)
+            self._n_orig = np.concatenate(n_orig).astype(np.int64)
+            self._source = np.array(source, dtype=object)
+        if self._reason is None and self._tau.size == 0:
+            self._reason = "no window fits in the steady state with enough time origins"
+        self._sums = s5[:, :, [0, 1, 4]] if s5.shape[0] else np.zeros((0, self.n_blocks, 3))
+        strain = traj.strain[st.frames] if st.frames.size else np.zeros(1)
+        self._origin_strain = float(strain[-1] - strain[0]) / self.n_blocks if strain.size > 1 else 0.0
+        self._finish()
         return self._done()

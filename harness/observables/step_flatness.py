@@ -9,6 +9,11 @@ to the fluctuation and negligible). The particle mean is removed per frame (the 
 ``<ds> = 0``) and ``F = <v^4>/<v^2>^2 - 3`` is pooled over particles and steady frames, per
 component, with the block-jackknife error over contiguous blocks of frames. The window in strain
 units is ``gdot dt`` (``gdot`` the mean shear rate of the steady frames).
+
+This is the one-step window of trajectories without bursts; where bursts exist the one-step
+window is their first lag (harness.observables.bursts). Either way it is the first point of the
+tracer flatness curve (:class:`harness.observables.tracers.TracerVelocities`), whose block sums
+(``block_sums``) it hands over; the summary's ``flatness_step`` is that first point.
 """
 from __future__ import annotations
 
@@ -18,7 +23,7 @@ import numpy as np
 
 from harness.observables._base import Analysis, result
 from harness.observables.frames import SteadyState
-from harness.observables.tracers import flatness_from_sums
+from harness.observables._moments import flatness_from_sums
 from harness.stats import Estimate, block_edges, estimate_from_jackknife, jackknife
 from harness.trajectory import Trajectory
 
@@ -44,6 +49,7 @@ class StepFlatness(Analysis):
         self._source = "stored" if traj.has("fluctuating_velocity") else "frames"
         self._n = int(frames.size)
         self._tau: Optional[float] = None
+        self._sums = np.zeros((0, 5))
         missing = st.reason or (None if frames.size >= 2 else "fewer than 2 steady frames")
         if missing:
             self._est = self._ex = self._ey = Estimate.missing(missing)
@@ -63,6 +69,7 @@ class StepFlatness(Analysis):
         nb = int(min(self.n_blocks, frames.size))
         edges = block_edges(frames.size, nb)
         sums = np.add.reduceat(rows, edges[:-1], axis=0)
+        self._sums = sums
         theta, se, _ = jackknife(sums, flatness_from_sums)
         strain = traj.strain[frames]
         block_strain = float((strain[-1] - strain[0]) / nb) if frames.size > 1 else None
@@ -72,6 +79,11 @@ class StepFlatness(Analysis):
         self._ey = estimate_from_jackknife(theta[1], se[1], **kw)
         self._est = estimate_from_jackknife(theta[2], se[2], **kw)
         return self._done()
+
+    @result
+    def block_sums(self) -> np.ndarray:
+        """[nb, 5] sums (v_x^2, v_y^2, v_x^4, v_y^4, count) per block of frames (empty if missing)."""
+        return self._sums
 
     @result
     def tau(self) -> Optional[float]:

@@ -1,14 +1,22 @@
 """Tracer velocities, their pdfs and flatness (paper eq. 1, Figs. 2-3; DESIGN 3).
 
-``v_i(t, t+tau) = [ds_i(t+tau) - ds_i(t)]/tau`` with ``ds`` in D and ``tau`` in strain, i.e. in
-units of ``gdot D``. Windows are whole frame lags, log spaced from ``tau_min`` (default one frame
-interval) to ``tau_max`` (``n_tau`` values, rounded to lags, unique), plus the windows of the
-checks (``extra_taus``). Samples are pooled over particles and over every time origin in the
-steady state. Per component (x, y): the pdf of ``v/v_rms`` and the flatness
+``v_i(t, t+tau) = [ds_i(t+tau) - ds_i(t)]/tau`` with ``ds`` the accumulated non-affine
+displacement in D and ``tau`` in strain, i.e. in units of ``gdot D``. One curve from one time
+step to ``tau_max``, from two kinds of windows of the same quantity:
+
+* shorter than one frame: the bursts (harness.observables.bursts; lags 1, 2, 3, 4, 6, 10, ...
+  steps, five per decade); a trajectory without bursts has only the one-step window here
+  (harness.observables.step_flatness);
+* one frame and longer: whole frame lags, log spaced from ``tau_min`` (default one frame
+  interval) to ``tau_max`` (``n_tau`` values, rounded to lags, unique), plus the windows of the
+  checks (``extra_taus``).
+
+Samples are pooled over particles and over every time origin of the steady state (the burst
+origins for the short windows). Per component (x, y): the pdf of ``v/v_rms`` and the flatness
 ``F = <v^4>/<v^2>^2 - 3`` (0 for a Gaussian, 3 for a Laplace distribution), with the block
 jackknife error over contiguous blocks of time origins (for windows longer than a block the
 blocks overlap in time and the error is an underestimate; ``block_strain`` says how long a block
-is).
+is). The headline of a window (``flatness_at``) is F of v_y, as in the paper, with x beside.
 """
 from __future__ import annotations
 
@@ -18,18 +26,13 @@ from typing import Any, Optional, Sequence
 import numpy as np
 
 from harness.observables._base import Analysis, result
-from harness.observables._moments import choose_lags, displacement_moments
+from harness.observables._moments import choose_lags, displacement_moments, flatness_from_sums
+from harness.observables.bursts import BurstWindows
+from harness.observables.frames import mean_diameter
+from harness.observables.step_flatness import StepFlatness
 from harness.observables.nonaffine import resolve_nonaffine
 from harness.stats import Estimate, estimate_from_jackknife, jackknife
 from harness.trajectory import Trajectory
-
-
-def flatness_from_sums(t: np.ndarray) -> np.ndarray:
-    """[Fx, Fy, (Fx+Fy)/2] from pooled sums (s2x, s2y, s4x, s4y, n)."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        fx = t[2] * t[4] / (t[0] * t[0]) - 3.0
-        fy = t[3] * t[4] / (t[1] * t[1]) - 3.0
-    return np.array([fx, fy, 0.5 * (fx + fy)])
 
 
 def nonempty_blocks(sums: np.ndarray, count_col: int) -> np.ndarray:
@@ -37,26 +40,33 @@ def nonempty_blocks(sums: np.ndarray, count_col: int) -> np.ndarray:
 
 
 class TracerVelocities(Analysis):
-    """Pdfs and flatness of tracer velocities for log-spaced windows.
+    """Pdfs and flatness of tracer velocities from one time step to ``tau_max``.
 
-    Parameters: ``tau_min`` (None: one frame interval), ``tau_max``, ``n_tau``, ``extra_taus``
-    (windows always included, e.g. those of the checks), ``n_blocks``, ``pdf_range`` and
-    ``pdf_bins`` (histogram of ``v/v_rms`` on ``[-pdf_range, pdf_range]``), ``steady``,
-    ``nonaffine`` (a :class:`NonAffineDisplacement` to reuse, computed or not).
-    Results: ``tau`` [T], ``lags`` [T], ``flatness`` {'x','y','mean'} [T], ``flatness_stderr``
+    Parameters: ``tau_min`` (smallest frame window; None: one frame interval), ``tau_max``,
+    ``n_tau``, ``extra_taus`` (windows always included, e.g. those of the checks), ``n_blocks``,
+    ``pdf_range`` and ``pdf_bins`` (histogram of ``v/v_rms`` on ``[-pdf_range, pdf_range]``),
+    ``steady``, ``nonaffine`` (a :class:`NonAffineDisplacement` to reuse, computed or not),
+    ``bursts`` (a :class:`BurstWindows` to reuse), ``short`` (False: frame windows only).
+    Results: ``tau`` [T], ``lags`` [T] (in frames; fractional below one frame), ``source`` [T]
+    ('bursts', 'step' or 'frames'), ``flatness`` {'x','y','mean'} [T], ``flatness_stderr``
     (same keys), ``v_rms`` [T,2] (gdot D), ``pdf_centers`` [B], ``pdf`` [T,B,2] (density of
-    v/v_rms), ``n_origins`` [T], ``block_strain`` [T]; ``flatness_at(tau)``.
+    v/v_rms; NaN for the 'step' window), ``n_origins`` [T], ``block_strain`` [T],
+    ``block_sums`` [T, nb, 5]; ``flatness_at(tau)``, ``index_of(tau)``.
     """
+
+    #: a requested window below one frame is matched to the nearest short window within this
+    #: many decades (the bursts are 0.2 decade apart)
+    SHORT_MATCH_DECADES = 0.11
 
     def __init__(self, tau_min: Optional[float] = None, tau_max: float = 1.0, n_tau: int = 20,
                  extra_taus: Sequence[Optional[float]] = (), n_blocks: int = 8,
                  pdf_range: float = 8.0, pdf_bins: int = 81, steady: Any = None,
-                 nonaffine: Any = None):
+                 nonaffine: Any = None, bursts: Any = None, short: bool = True):
         self.tau_min, self.tau_max, self.n_tau = tau_min, float(tau_max), int(n_tau)
         self.extra_taus = tuple(t for t in extra_taus if t is not None)
         self.n_blocks = int(n_blocks)
         self.pdf_range, self.pdf_bins = float(pdf_range), int(pdf_bins)
-        self.steady, self.nonaffine = steady, nonaffine
+        self.steady, self.nonaffine, self.bursts, self.short = steady, nonaffine, bursts, bool(short)
 
     def compute(self, traj: Trajectory) -> "TracerVelocities":
         na = resolve_nonaffine(self.nonaffine, traj, self.steady)
@@ -66,20 +76,42 @@ class TracerVelocities(Analysis):
         nf = ds.shape[0]
         self._interval = st.interval
         self._reason = st.reason
-        lags, notes = choose_lags(st.interval, nf, lambda m: nf - m, tau_min=self.tau_min,
-                                  tau_max=self.tau_max, n_tau=self.n_tau,
-                                  extra_taus=self.extra_taus, n_blocks=self.n_blocks)
-        self._notes = notes
-        if self._reason is None and lags.size == 0:
-            self._reason = "no window fits in the steady state with enough time origins"
-        self._lags = lags
-        self._tau = lags * st.interval if lags.size else np.zeros(0)
         edges = np.linspace(-self.pdf_range, self.pdf_range, self.pdf_bins + 1)
         self._pdf_edges = edges
+        width = edges[1] - edges[0]
+        lags, notes = choose_lags(st.interval, nf, lambda m: nf - m, tau_min=self.tau_min,
+                                  tau_max=self.tau_max, n_tau=self.n_tau,
+                                  extra_taus=[t for t in self.extra_taus if t >= 0.5 * st.interval],
+                                  n_blocks=self.n_blocks)
+        self._notes = notes
         mom = displacement_moments(ds, lags, self.n_blocks, fourth=True, pdf_edges=edges)
-        self._sums = mom["sums"]
-        self._n_orig = mom["n_origins"]
-        nl = lags.size
+        tau = [lags * st.interval if lags.size else np.zeros(0)]
+        lag_frames = [lags.astype(np.float64)]
+        sums = [mom["sums"]]
+        hist = [mom["hist"]]
+        n_orig = [mom["n_origins"]]
+        source = ["frames"] * lags.size
+        self._short_reason: Optional[str] = None
+        self._short_block_strain = 0.0
+        if self.short and self._reason is None:
+            t_s, s_s, h_s, o_s, src = self._short_windows(traj, st, edges)
+            if t_s.size:
+                tau.insert(0, t_s)
+                lag_frames.insert(0, t_s / st.interval)
+                sums.insert(0, s_s)
+                hist.insert(0, h_s)
+                n_orig.insert(0, o_s)
+                source = [src] * t_s.size + source
+        self._tau = np.concatenate(tau)
+        self._lags = np.concatenate(lag_frames)
+        self._sums = np.concatenate(sums, axis=0)
+        hist = np.concatenate(hist, axis=0)
+        self._n_orig = np.concatenate(n_orig).astype(np.int64)
+        self._source = np.array(source, dtype=object)
+        self._n_frame_windows = int(lags.size)
+        if self._reason is None and self._tau.size == 0:
+            self._reason = "no window fits in the steady state with enough time origins"
+        nl = self._tau.size
         F = np.full((nl, 3), np.nan)
         se = np.full((nl, 3), np.nan)
         self._nblk = np.zeros(nl, np.int64)
@@ -92,10 +124,39 @@ class TracerVelocities(Analysis):
         with np.errstate(divide="ignore", invalid="ignore"):
             self._msd = tot[:, 0:2] / tot[:, 4:5]
             self._vrms = np.sqrt(self._msd) / self._tau[:, None] if nl else np.zeros((0, 2))
-            width = edges[1] - edges[0]
-            self._pdf = mom["hist"] / (tot[:, 4][:, None, None] * width) if nl else np.zeros((0, self.pdf_bins, 2))
-        self._block_strain = (self._n_orig / np.maximum(1, self._nblk)) * st.interval
+            self._pdf = hist / (tot[:, 4][:, None, None] * width) if nl else np.zeros((0, self.pdf_bins, 2))
+        self._block_strain = np.where(self._source == "frames",
+                                      (self._n_orig / np.maximum(1, self._nblk)) * st.interval,
+                                      self._short_block_strain if nl else 0.0)
         return self._done()
+
+    def _short_windows(self, traj: Trajectory, st, edges: np.ndarray):
+        """Windows below one frame: the bursts, else the one-step window."""
+        nb = self.n_blocks
+        bw = self.bursts if isinstance(self.bursts, BurstWindows) else BurstWindows(nb, edges, st)
+        if not bw.computed:
+            bw.compute(traj)
+        self.bursts = bw
+        strain = traj.strain[st.frames]
+        span = float(strain[-1] - strain[0]) if strain.size > 1 else 0.0
+        self._short_block_strain = span / nb
+        if bw.available:
+            keep = bw.tau < st.interval * (1 - 1e-9)
+            n = int(np.count_nonzero(keep))
+            return (bw.tau[keep], bw.sums[keep], bw.hist[keep], np.full(n, bw.n_origins), "bursts")
+        step = StepFlatness(nb, st).compute(traj)
+        if step.tau is None or step.block_sums.shape[0] < nb:
+            self._short_reason = f"no window below one frame: {bw.reason}; one step: {step.flatness.reason}"
+            self._notes.append(self._short_reason)
+            return np.zeros(0), np.zeros((0, nb, 5)), np.zeros((0, edges.size - 1, 2)), np.zeros(0), "step"
+        self._notes.append(f"windows between one step and one frame not measured: {bw.reason}")
+        hist = np.full((1, edges.size - 1, 2), np.nan)
+        # velocity sums to those of the one-step displacement v dt / D (F does not change)
+        c = traj.dt / mean_diameter(traj)
+        sums = step.block_sums.copy()
+        sums[:, 0:2] *= c * c
+        sums[:, 2:4] *= c ** 4
+        return (np.array([step.tau]), sums[None], hist, np.array([step.n_frames]), "step")
 
     # -- results ---------------------------------------------------------------------------------
     @result
@@ -105,6 +166,10 @@ class TracerVelocities(Analysis):
     @result
     def lags(self) -> np.ndarray:
         return self._lags
+
+    @result
+    def source(self) -> np.ndarray:
+        return self._source
 
     @result
     def flatness(self) -> dict:
@@ -154,32 +219,47 @@ class TracerVelocities(Analysis):
         return self._reason
 
     def index_of(self, tau: Optional[float]) -> Optional[int]:
-        """Index of the computed window for ``tau`` (None: the smallest); None if out of range."""
-        if self._lags.size == 0:
+        """Index of the computed window for ``tau`` (None: the smallest, one step); None if no
+        window matches: below half a frame the nearest short window within
+        ``SHORT_MATCH_DECADES``, above it the frame lag ``round(tau/interval)``."""
+        if self._tau.size == 0:
             return None
         if tau is None:
             return 0
-        m = max(1, int(round(float(tau) / self._interval)))
-        hit = np.flatnonzero(self._lags == m)
+        tau = float(tau)
+        if tau < 0.5 * self._interval:
+            short = np.flatnonzero(self._source != "frames")
+            if short.size == 0:
+                return None
+            dist = np.abs(np.log10(self._tau[short] / tau))
+            i = int(np.argmin(dist))
+            return int(short[i]) if dist[i] <= self.SHORT_MATCH_DECADES else None
+        m = max(1, int(round(tau / self._interval)))
+        hit = np.flatnonzero((self._source == "frames") & (self._lags == m))
         return int(hit[0]) if hit.size else None
 
     def flatness_at(self, tau: Optional[float]) -> Estimate:
-        """F averaged over x and y at the window ``tau`` (None: the smallest window)."""
+        """F of v_y at the window ``tau`` (None: one step), with F of v_x and the x/y mean beside."""
         if not self._computed:
             raise RuntimeError("call compute() first")
         if self._reason:
             return Estimate.missing(self._reason, tau=tau)
         i = self.index_of(tau)
         if i is None:
-            return Estimate.missing(
-                f"window tau = {tau:g} strain is not available (steady state of "
-                f"{(self.nonaffine.displacement.shape[0] - 1) * self._interval:.4g} strain, "
-                f"at least {self.n_blocks} time origins needed)", tau=tau)
-        extra = {"tau": float(self._tau[i]), "x": _f(self._F[i, 0]), "y": _f(self._F[i, 1]),
-                 "x_stderr": _f(self._se[i, 0]), "y_stderr": _f(self._se[i, 1])}
+            if tau is None or tau < 0.5 * self._interval:
+                why = self._short_reason or (f"no measured window within {self.SHORT_MATCH_DECADES} "
+                                             f"decade of {tau} strain")
+            else:
+                why = (f"steady state of {(self.nonaffine.displacement.shape[0] - 1) * self._interval:.4g} "
+                       f"strain, at least {self.n_blocks} time origins needed")
+            return Estimate.missing(f"window tau = {tau} strain is not available ({why})", tau=tau)
+        extra = {"tau": float(self._tau[i]), "component": "y", "source": str(self._source[i]),
+                 "x": _f(self._F[i, 0]), "y": _f(self._F[i, 1]),
+                 "x_stderr": _f(self._se[i, 0]), "y_stderr": _f(self._se[i, 1]),
+                 "mean": _f(self._F[i, 2]), "mean_stderr": _f(self._se[i, 2])}
         if tau is not None:
             extra["tau_requested"] = float(tau)
-        return estimate_from_jackknife(self._F[i, 2], self._se[i, 2], n_blocks=int(self._nblk[i]),
+        return estimate_from_jackknife(self._F[i, 1], self._se[i, 1], n_blocks=int(self._nblk[i]),
                                        n_samples=int(self._sums[i, :, 4].sum()),
                                        block_strain=float(self._block_strain[i]), extra=extra)
 
@@ -200,7 +280,7 @@ class TracerVelocities(Analysis):
         ax = self._axes(ax)
         for t in taus:
             i = self.index_of(t)
-            if i is None:
+            if i is None or not np.all(np.isfinite(self._pdf[i])):
                 continue
             p = self._pdf[i, :, component]
             ax.semilogy(self.pdf_centers[p > 0], p[p > 0], marker=".", lw=0.7,
