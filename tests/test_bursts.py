@@ -72,3 +72,73 @@ def test_bursts_leave_the_dynamics_bitwise_unchanged_and_hold_the_increments(run
             for j, m in enumerate(a.burst_lags):
                 want = b.nonaffine_displacement(steps_b[int(o + m)]) - s0
                 np.testing.assert_allclose(inc[j], want, rtol=1e-6, atol=1e-7 * np.abs(want).max())
+
+
+# --------------------------------------------------------------------- analysis of the bursts
+def _laplace_steps_file(path, n=800, frames=161, steps_per_frame=10, b=0.01, seed=3):
+    """i.i.d. Laplace non-affine steps (scale ``b`` D per step), stored s, bursts after every frame.
+
+    Over m steps F = 3/m and <d^2> = 2 b^2 m per component, for bursts and frames alike."""
+    from harness.trajectory import ContactFrame, TrajectoryWriter
+
+    rng = np.random.default_rng(seed)
+    radius = np.full(n, 0.5)                     # D = 1
+    interval = 0.01                              # strain per frame, gdot = 1
+    dt = interval / steps_per_frame
+    lags = (1, 2, 3, 4, 6)
+    pairs = np.stack([np.arange(0, n - 1, 2), np.arange(1, n, 2)], axis=1).astype(np.int32)
+    cf = ContactFrame(pairs, np.zeros_like(pairs), np.zeros(pairs.shape), np.zeros(pairs.shape))
+    w = TrajectoryWriter(path, n_particles=n, radius=radius, mass=np.ones(n), inertia=np.ones(n),
+                         case_text="name: synthetic\n", case_hash="0" * 64, engine="synthetic",
+                         engine_version="0", dt=dt, burst_lags=lags)
+    L = np.array([[0.0, 1.0], [0.0, 0.0]])
+    box = np.array([[40.0, 0.0], [0.0, 40.0]])
+    s = np.zeros((n, 2))
+    for k in range(frames):
+        steps = b * rng.laplace(size=(steps_per_frame, n, 2))
+        w.write_frame(step=k * steps_per_frame, time=k * interval, strain=k * interval, phase=2,
+                      position=s, velocity=np.zeros((n, 2)), angular_velocity=np.zeros(n), box=box,
+                      velocity_gradient=L, stress=-np.eye(2), nonaffine_displacement=s,
+                      fluctuating_velocity=steps[0] / dt, contacts=cf)
+        if k + 1 < frames:
+            path_s = np.cumsum(steps, axis=0)
+            w.write_burst(origin_step=k * steps_per_frame, origin_time=k * interval,
+                          increments=np.stack([path_s[m - 1] for m in lags]))
+            s = s + path_s[-1]
+    return w.close(), lags, interval / steps_per_frame, b
+
+
+def test_burst_and_frame_windows_form_one_flatness_and_dispersion_curve(tmp_path):
+    from harness.observables import PairDispersion, SingleParticleDispersion, TracerVelocities
+
+    path, lags, tau_step, b = _laplace_steps_file(tmp_path / "laplace_steps.h5")
+    with Trajectory(path) as traj:
+        tv = TracerVelocities(tau_max=1.0, n_tau=10, steady=0.0).compute(traj)
+        pd = PairDispersion(tau_max=1.0, n_tau=10, steady=0.0, nonaffine=tv.nonaffine,
+                            bursts=tv.bursts, fit_tau_min=tau_step, fit_tau_max=0.3).compute(traj)
+        sd = SingleParticleDispersion(tau_max=1.0, n_tau=10, nonaffine=tv.nonaffine,
+                                      tracers=tv, fit_tau_min=tau_step, fit_tau_max=0.3).compute(traj)
+    src = list(tv.source)
+    assert src[:len(lags)] == ["bursts"] * len(lags) and set(src[len(lags):]) == {"frames"}
+    np.testing.assert_allclose(tv.tau[:len(lags)], np.array(lags) * tau_step)
+    m = tv.tau / tau_step                        # window in steps
+    n = traj_n = 800
+    c_n = ((1 - 1 / n) ** 4 + (n - 1) / n ** 4) / (1 - 1 / n) ** 2
+    for c in ("x", "y"):
+        F, se = tv.flatness[c], tv.flatness_stderr[c]
+        assert np.all(np.abs(F - 3.0 / m * c_n) < 4 * se), (c, F, 3.0 / m)
+    assert tv.flatness_at(None).extra["source"] == "bursts" and tv.flatness_at(None).extra["tau"] == tau_step
+    # <d^2> = 2 b^2 m (Laplace variance), particle mean removed: * (1 - 1/N)
+    short = tv.tau <= 0.1                        # longer windows: few independent origins
+    want = 2 * b * b * m[short] * (1 - 1 / traj_n)
+    np.testing.assert_allclose(tv.mean_square_displacement[short],
+                               np.broadcast_to(want[:, None], (want.size, 2)), rtol=0.05)
+    for disp in (pd, sd):
+        assert disp.source[0] == "bursts" and disp.tau[0] == pytest.approx(tau_step)
+        assert abs(disp.alpha.value - 0.5) < 3 * disp.alpha.stderr + 0.01
+        sl = disp.local_slope
+        assert sl["tau"].size >= 8 and np.all(np.abs(sl["slope"] - 0.5) < 4 * sl["stderr"] + 0.02)
+        rows = [r for r in disp.alpha_per_decade if r["value"] is not None]
+        assert rows and all(abs(r["value"] - 0.5) < 4 * r["stderr"] + 0.02 for r in rows)
+        assert all(r["reason"].startswith("not computed:") for r in disp.alpha_per_decade
+                   if r["value"] is None)
