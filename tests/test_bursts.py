@@ -142,3 +142,27 @@ def test_burst_and_frame_windows_form_one_flatness_and_dispersion_curve(tmp_path
         assert rows and all(abs(r["value"] - 0.5) < 4 * r["stderr"] + 0.02 for r in rows)
         assert all(r["reason"].startswith("not computed:") for r in disp.alpha_per_decade
                    if r["value"] is None)
+
+
+@pytest.mark.yade
+def test_yade_bursts_match_the_reference_engine(tmp_path):
+    """YADE records positions and cells at the burst steps; the adapter turns them into
+    ``x_k - H_k H_0^-1 x_0``. The engines step the same arithmetic, so after one step the
+    increments agree to rounding, and later they differ only by the second-order term between
+    that reconstruction and the reference's stored sum of dt (v - L x) (about strain x
+    displacement: 1e-3 of the increment at 40 steps here)."""
+    from harness.engines.yade import run_yade
+
+    case = _case(60, 2)
+    init = ensure_initial_state(case, tmp_path / "init")
+    plan = make_plan(case.case, case.hash)
+    ref = run_reference(case, plan, init, tmp_path / "ref")
+    yade = run_yade(case, plan, init, tmp_path / "yade")
+    with Trajectory(ref.trajectory) as a, Trajectory(yade.trajectory) as b:
+        assert b.has_bursts and np.array_equal(a.burst_origin_step, b.burst_origin_step)
+        assert np.array_equal(a.burst_lags, b.burst_lags) and "burst_time_s" in b.attrs
+        for i in range(a.burst_origin_step.size):
+            ia, ib = a.burst_increment(i), b.burst_increment(i)
+            scale = np.abs(ia).max()
+            assert np.abs(ia[0] - ib[0]).max() <= 1e-9 * np.abs(ia[0]).max()
+            assert np.abs(ia - ib).max() <= 3e-3 * scale

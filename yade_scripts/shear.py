@@ -14,7 +14,9 @@ engine list ForceResetter / InsertionSortCollider / InteractionLoop / PyRunner c
 controller (dynamics-neutral, section 6.5).
 
 Frames (``frames_dir/frame_%06d.npz``, written atomically) follow RunPlan.frame_steps(); the
-keys are listed in yade_scripts/README.md. ``frames_dir/done.json`` is written last.
+keys are listed in yade_scripts/README.md. After each burst origin frame (``burst_origins``) the
+positions and the cell are also recorded at the ``burst_lags`` steps that follow
+(``frames_dir/burst_%06d.npz``, see run_burst). ``frames_dir/done.json`` is written last.
 """
 import json
 import math
@@ -46,6 +48,8 @@ DT = float(plan["dt"])
 LZ = float(plan["lz"])
 VERLET = float(plan["verlet_dist"])
 CONTACTS_EVERY = int(plan["contacts_every"])
+BURST_LAGS = [int(m) for m in plan.get("burst_lags", [])]
+BURST_ORIGINS = set(int(f) for f in plan.get("burst_origins", []))
 FRAMES_DIR = str(plan["frames_dir"])
 MAT = plan["material"]
 PHASES = [dict(p) for p in plan["phases"]]
@@ -213,6 +217,51 @@ def _contacts():
     return pairs, image, fnorm, fshear
 
 
+def positions_and_box():
+    """Unwrapped centres [N,2] and the cell they belong to [2,2] (see write_frame)."""
+    pos = np.empty((N, 2), np.float64)
+    for b in O.bodies:
+        p = b.state.pos
+        pos[b.id, 0], pos[b.id, 1] = p[0], p[1]
+    H = O.cell.hSize
+    L = O.cell.velGrad
+    h = [[H[0, 0], H[0, 1]], [H[1, 0], H[1, 1]]]
+    G = [[DT * L[0, 0], DT * L[0, 1]], [DT * L[1, 0], DT * L[1, 1]]]
+    box = np.array([[h[i][j] + (G[i][0] * h[0][j] + G[i][1] * h[1][j]) for j in range(2)]
+                    for i in range(2)], dtype=np.float64)
+    return pos, box
+
+
+def run_burst(origin_no):
+    """Step through the burst lags after origin frame ``origin_no`` and write
+    ``frames_dir/burst_%06d.npz``: step [K], time [K], position [K,N,2], box [K,2,2] at
+    origin + lag steps (the harness turns them into non-affine increments). Returns the steps done."""
+    origin = O.iter
+    k = len(BURST_LAGS)
+    steps = np.zeros(k, np.int64)
+    times = np.zeros(k, np.float64)
+    pos = np.zeros((k, N, 2), np.float64)
+    box = np.zeros((k, 2, 2), np.float64)
+    done = 0
+    for r, m in enumerate(BURST_LAGS):
+        if USE_RUN:
+            O.run(m - done, True)
+        else:
+            for _ in range(m - done):
+                step()
+        done = m
+        steps[r], times[r] = O.iter, O.time
+        pos[r], box[r] = positions_and_box()
+    if O.iter != origin + BURST_LAGS[-1]:
+        raise RuntimeError("burst after frame %d ended at step %d" % (origin_no, O.iter))
+    path = os.path.join(FRAMES_DIR, "burst_%06d.npz" % origin_no)
+    tmp = path + ".partial"
+    with open(tmp, "wb") as fh:
+        np.savez(fh, step=steps, time=times, position=pos, box=box)
+    os.replace(tmp, path)
+    return done
+
+
 def write_frame(number, phase):
     pos = np.empty((N, 2), np.float64)
     vel = np.empty((N, 2), np.float64)
@@ -272,6 +321,7 @@ os.makedirs(FRAMES_DIR, exist_ok=True)
 schedule = frame_steps()
 t_start = time.perf_counter()
 loop_time = 0.0
+burst_time = 0.0      # wall time of the bursts (their steps and the position reads), in loop_time
 write_frame(0, "start")
 frame_no = 1
 for ph in PHASES:
@@ -292,6 +342,10 @@ for ph in PHASES:
         chunk = nxt - k
         STRESS_DUE_ITER = O.iter + chunk - 1
         t0 = time.perf_counter()
+        if frame_no - 1 in BURST_ORIGINS and BURST_LAGS and BURST_LAGS[-1] < chunk:
+            t_b = time.perf_counter()
+            chunk -= run_burst(frame_no - 1)
+            burst_time += time.perf_counter() - t_b
         if USE_RUN:
             O.run(chunk, True)
         else:
@@ -310,6 +364,8 @@ if frame_no != len(schedule):
 
 write_json(os.path.join(FRAMES_DIR, "done.json"), {
     "loop_time_s": loop_time,
+    "burst_time_s": burst_time,
+    "bursts": len([f for f in BURST_ORIGINS if f < frame_no]),
     "wall_time_s": time.perf_counter() - t_start,
     "steps": int(O.iter),
     "frames": frame_no,

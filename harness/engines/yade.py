@@ -234,6 +234,28 @@ def run_yade(loaded: LoadedCase, plan: RunPlan, initial_state: Path, run_dir: Pa
                    extra=dict(extra, yade_wall_time_s=done.get("wall_time_s")))
 
 
+def burst_increments(frames_dir: Path, number: int, plan: RunPlan, origin_step: int,
+                     x0: np.ndarray, box0: np.ndarray) -> np.ndarray:
+    """Non-affine increments [K,N,2] (length) of the burst after frame ``number``: with the
+    positions ``x_k`` and cells ``H_k`` YADE recorded at ``origin + lags[k]`` steps,
+    ``x_k - A_k x_0`` with ``A_k = H_k H_0^-1`` of the unflipped cells, the reconstruction the
+    frame windows use (harness.observables.nonaffine) over the burst's window."""
+    from harness.observables.frames import unflip_cells
+
+    path = Path(frames_dir) / f"burst_{number:06d}.npz"
+    if not path.exists():
+        raise EngineError(f"YADE wrote no burst after frame {number} ({path.name}); the plan has one")
+    with np.load(path, allow_pickle=False) as z:
+        steps, pos, box = z["step"], z["position"], z["box"]
+    want = origin_step + np.asarray(plan.burst_lags, np.int64)
+    if steps.shape != want.shape or not np.array_equal(steps, want):
+        raise EngineError(f"YADE burst {path.name} is at steps {steps.tolist()[:4]}..., the plan "
+                          f"says {want.tolist()[:4]}...")
+    cells = unflip_cells(np.concatenate([np.asarray(box0)[None], box], axis=0))
+    amap = np.einsum("kij,jl->kil", cells[1:], np.linalg.inv(cells[0]))
+    return pos - np.einsum("kij,nj->kni", amap, np.asarray(x0, np.float64))
+
+
 def _convert(frames_dir: Path, traj_path: Path, plan: RunPlan, schedule, state, loaded,
              version: str, extra: dict, done: dict) -> float:
     """Frames → trajectory.h5 in frame order; returns the final shear strain."""
@@ -241,7 +263,8 @@ def _convert(frames_dir: Path, traj_path: Path, plan: RunPlan, schedule, state, 
         traj_path, n_particles=state.n, radius=state.radius, mass=state.mass,
         inertia=state.inertia, case_text=loaded.text, case_hash=loaded.hash, engine="yade",
         engine_version=engine_version(version), dt=plan.dt, lz=plan.lz, extra=extra,
-        optional_fields=())
+        optional_fields=(), burst_lags=plan.burst_lags)
+    origins = set(plan.burst_origins)
     strain = 0.0
     try:
         for step, number, kind in schedule:
@@ -261,7 +284,13 @@ def _convert(frames_dir: Path, traj_path: Path, plan: RunPlan, schedule, state, 
                                    velocity=z["velocity"], angular_velocity=z["angular_velocity"],
                                    box=z["box"], velocity_gradient=z["velocity_gradient"],
                                    stress=z["stress"], contacts=contacts)
+                if number in origins:
+                    writer.write_burst(origin_step=step, origin_time=float(z["time"]),
+                                       increments=burst_increments(frames_dir, number, plan, step,
+                                                                   z["position"], z["box"]))
         writer.set_attr("loop_time_s", float(done["loop_time_s"]))
+        if "burst_time_s" in done:
+            writer.set_attr("burst_time_s", float(done["burst_time_s"]))
         writer.close()
     except BaseException as exc:
         writer.abandon()
