@@ -34,6 +34,9 @@ numerics:
     frame_strain: 0.005
     contacts_every: 2
 analysis:
+  # fixed before the run (the paper cases' window): three decades ending at 0.1
+  diffusion_tau_min: 1.0e-4
+  diffusion_tau_max: 0.1
   flatness_long_tau: 0.2
 checks:
   engines:

@@ -32,6 +32,10 @@ numerics:
   output:
     frame_strain: 0.002
     contacts_every: 5
+analysis:
+  # fixed before the run (the paper cases' window): three decades ending at 0.1
+  diffusion_tau_min: 1.0e-4
+  diffusion_tau_max: 0.1
 checks:
   engines:
     - {observable: solid_fraction, k: 3.0}

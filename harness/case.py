@@ -254,8 +254,8 @@ class Analysis(_Model):
         None, description="Window of the 'flatness_short' check [strain]; None: one time step "
                           "(the one-step fluctuating velocities; the paper's finest resolution).")
     flatness_long_tau: PositiveFloat = Field(0.2, description="Window of the 'flatness_long' check [strain].")
-    pdf_taus: tuple[PositiveFloat, PositiveFloat] = Field(
-        (1e-3, 1e-1), description="Windows of the two velocity pdfs (paper Fig. 2) [strain].")
+    pdf_taus: list[PositiveFloat] = Field(
+        [1e-3, 1e-1], min_length=2, max_length=2, description="Windows of the two velocity pdfs (paper Fig. 2) [strain].")
     spectrum_grid: PositiveFloat = Field(0.5, description="Grid spacing of the velocity field [mean diameters].")
     spectrum_k_min: Optional[PositiveFloat] = Field(None, description="Fit range start [1/D]; None: D/L.")
     spectrum_k_max: PositiveFloat = Field(0.5, description="Fit range end [1/D].")
@@ -472,6 +472,11 @@ def cross_field_problems(case: Case) -> list[tuple[tuple, str]]:
             and a.diffusion_tau_min >= a.diffusion_tau_max):
         out.append((("analysis", "diffusion_tau_min"),
                     f"must be < diffusion_tau_max = {a.diffusion_tau_max:g} (found {a.diffusion_tau_min:g})"))
+    if not out:
+        # windows the run's data cannot support (needs a valid protocol: only when nothing else failed)
+        from harness.run_plan import analysis_window_problems
+
+        out += analysis_window_problems(case)
     if len(set(case.engines)) != len(case.engines):
         out.append((("engines",), "an engine is listed twice"))
     if case.checks.engines and len(set(case.engines)) < 2:

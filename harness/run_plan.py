@@ -208,3 +208,82 @@ def preparation_key(case: Case) -> dict:
         d["pressure"] = case.protocol.pressure
         d["preparation"] = case.protocol.preparation.model_dump(mode="json") if case.protocol.preparation else None
     return d
+
+
+# ------------------------------------------------------------------------- windows of the analysis
+def analysis_windows(case: Case) -> Optional[dict]:
+    """The tracer / dispersion windows [strain] a run of ``case`` will measure (None: no shear).
+
+    ``step``: one step; ``frame``: one frame interval; ``bursts``: the burst windows (below one
+    frame); ``frames``: the log-spaced frame windows up to ``analysis.tau_max`` and the shear strain.
+    The steady state is not known before the run, so the longest window is bounded by the whole
+    shear strain (a shorter steady state drops windows with a note in the summary)."""
+    from harness.stats import log_spaced_lags
+
+    gdot = shear_rate(case)
+    if case.protocol.shear is None or gdot is None:
+        return None
+    plan = make_plan(case, "")
+    shear = [p for p in plan.phases if p.kind == "shear"][0]
+    tau_step = gdot * plan.dt
+    frame = shear.frame_every * tau_step
+    a = case.analysis
+    strain = float(case.protocol.shear.strain)
+    lags = log_spaced_lags(a.tau_min or frame, min(a.tau_max, strain), a.n_tau, frame)
+    frames = [m * frame for m in lags.tolist() if m * frame <= strain]
+    bursts = [m * tau_step for m in plan.burst_lags] if plan.burst_origins else []
+    return {"step": tau_step, "frame": frame, "bursts": bursts, "frames": frames}
+
+
+def analysis_window_problems(case: Case) -> list[tuple[tuple, str]]:
+    """Analysis windows and fit ranges the run's data cannot support, as (path, message):
+    a requested window shorter than the finest resolution (one step with bursts, else one frame
+    for the dispersion), beyond the shear strain, or a fit range with fewer than 3 windows.
+    Only the settings the case file gives are checked (a default that does not fit is reported
+    as "not computed: why" in the summary instead)."""
+    w = analysis_windows(case)
+    if w is None:
+        return []
+    a = case.analysis
+    given = a.model_fields_set
+    out: list[tuple[tuple, str]] = []
+    tol = 1e-9
+    have = sorted(w["bursts"] + w["frames"])
+    fine = w["bursts"][0] if w["bursts"] else w["frame"]
+    how = ("bursts from one step" if w["bursts"] else
+           "no bursts (numerics.output.bursts_every = 0 or no burst fits a frame), frames only")
+    for name in ("flatness_short_tau", "flatness_long_tau"):
+        tau = getattr(a, name)
+        if tau is None or name not in given:
+            continue
+        if tau > w["frames"][-1] * (1 + tol) if w["frames"] else True:
+            out.append((("analysis", name), f"window {tau:g} is longer than the longest window of "
+                        f"this case ({w['frames'][-1] if w['frames'] else 0:.3g} strain)"))
+        elif tau < 0.5 * w["frame"] and not w["bursts"]:
+            out.append((("analysis", name), f"window {tau:g} is shorter than one frame "
+                        f"({w['frame']:.3g} strain) and the case has {how}"))
+    for k, tau in enumerate(a.pdf_taus if "pdf_taus" in given else ()):
+        if tau < 0.5 * w["frame"]:
+            near = [t for t in w["bursts"] if abs(math.log10(t / tau)) <= 0.11]
+            if not near:
+                out.append((("analysis", "pdf_taus", k), f"window {tau:g} is shorter than one frame "
+                            f"({w['frame']:.3g} strain) and no burst window lies within 0.11 decade "
+                            f"of it ({how}; one step = {w['step']:.3g} strain)"))
+        elif not w["frames"] or tau > w["frames"][-1] * (1 + tol):
+            out.append((("analysis", "pdf_taus", k), f"window {tau:g} is longer than the shear "
+                        f"strain or analysis.tau_max allow"))
+    lo = a.diffusion_tau_min if a.diffusion_tau_min is not None else (a.tau_min or fine)
+    hi = a.diffusion_tau_max if a.diffusion_tau_max is not None else a.tau_max
+    inside = [t for t in have if lo * (1 - tol) <= t <= hi * (1 + tol)]
+    field = "diffusion_tau_min" if a.diffusion_tau_min is not None else "diffusion_tau_max"
+    if not given & {"diffusion_tau_min", "diffusion_tau_max"}:
+        pass
+    elif lo < fine * (1 - 1e-6):
+        out.append((("analysis", "diffusion_tau_min"),
+                    f"fit range starts at {lo:g}, below the finest window of this case ({fine:.3g} "
+                    f"strain: {how})"))
+    elif len(inside) < 3:
+        out.append((("analysis", field),
+                    f"fit range [{lo:g}, {hi:g}] holds {len(inside)} window(s) of this case, at least "
+                    f"3 are needed ({how}; frame windows up to {w['frames'][-1] if w['frames'] else 0:.3g})"))
+    return out

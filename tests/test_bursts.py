@@ -166,3 +166,43 @@ def test_yade_bursts_match_the_reference_engine(tmp_path):
             scale = np.abs(ia).max()
             assert np.abs(ia[0] - ib[0]).max() <= 1e-9 * np.abs(ia[0]).max()
             assert np.abs(ia - ib).max() <= 3e-3 * scale
+
+
+# ----------------------------------------------------------------------------------- validation
+def _shear_case(extra_analysis: str, bursts: int = 10) -> str:
+    return f"""\
+name: windows
+tier: ci
+engines: [reference]
+packing: {{kind: generated, n_particles: 300, diameter: {{d_min: 1.0, d_max: 3.0}}, seed: 1}}
+material: {{density: 1.0, young: 1.0e4, poisson: 0.5, friction_coefficient: 0.5}}
+protocol:
+  pressure: 10.0
+  preparation: {{strain_rate_max: 0.05}}
+  shear: {{inertial_number: 1.0e-2, strain: 2.0, strain_rate_max: 0.02}}
+numerics:
+  dt_factor: 0.1
+  output: {{frame_strain: 0.005, bursts_every: {bursts}}}
+analysis:
+{extra_analysis}"""
+
+
+@pytest.mark.parametrize("analysis, bursts, field, words", [
+    ("  diffusion_tau_min: 1.0e-4\n  diffusion_tau_max: 0.1\n  pdf_taus: [0.01, 0.1]\n", 0,
+     "diffusion_tau_min", "below the finest window"),
+    ("  diffusion_tau_min: 0.5\n  diffusion_tau_max: 0.6\n", 10, "diffusion_tau_min", "holds 1 window(s)"),
+    ("  pdf_taus: [1.0e-3, 0.1]\n", 0, "pdf_taus", "shorter than one frame"),
+    ("  diffusion_tau_max: 0.01\n", 0, "diffusion_tau_max", "holds 2 window(s)"),
+    ("  flatness_long_tau: 5.0\n", 10, "flatness_long_tau", "longer than the longest window"),
+])
+def test_validate_refuses_windows_the_data_cannot_support(analysis, bursts, field, words):
+    from harness.caseio import CaseError
+
+    with pytest.raises(CaseError) as exc:
+        parse_case(_shear_case(analysis, bursts), "windows.yaml")
+    msg = str(exc.value)
+    assert field in msg and words in msg and msg.count("\n") == 0, msg
+
+
+def test_validate_accepts_the_paper_window_with_bursts():
+    parse_case(_shear_case("  diffusion_tau_min: 1.0e-4\n  diffusion_tau_max: 0.1\n"), "windows.yaml")
