@@ -11,6 +11,12 @@ burst (one compiled call), and the same interval with a burst in front (the burs
 trajectory writer), and reports the medians and the cost of the bursts as a share of the run when
 one frame in ``--every`` is a burst origin (paper_4000: 2778 steps per frame, every 20th frame).
 The dynamics are the same steps either way (tests/test_bursts.py checks the frames bitwise).
+
+    .venv/bin/python benchmarks/bench_bursts.py --add-bursts SRC.h5 DST.h5
+
+copies a trajectory (e.g. the one benchmarks/bench_observables.py generates) and adds bursts to
+it (:func:`add_bursts`), so that ``bench_observables.py --file DST.h5`` times the analysis with
+them.
 """
 from __future__ import annotations
 
@@ -28,7 +34,38 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 
+def add_bursts(src: Path, dst: Path, lags: tuple[int, ...] = tuple(range(1, 10)), seed: int = 0) -> None:
+    """Copy the trajectory ``src`` to ``dst`` with a /bursts group of Laplace increments after
+    every contact frame (lags below the synthetic files' 10 steps per frame), for timing the
+    analysis: benchmarks/bench_observables.py's 4000 x 2000 file has 200 contact frames, 200 x 9
+    = 1800 records of [N,2], the volume of paper_4000's ~110 bursts x 18 lags."""
+    import shutil
+
+    import h5py
+
+    shutil.copyfile(src, dst)
+    rng = np.random.default_rng(seed)
+    with h5py.File(dst, "r+") as f:
+        if "bursts" in f:
+            del f["bursts"]
+        steps = f["connectivity/contacts/step"][...]
+        times = f["connectivity/contacts/time"][...]
+        n = f["particles/discs/radius"].shape[0]
+        bu = f.create_group("bursts")
+        bu.create_dataset("lags", data=np.asarray(lags, np.int64))
+        bu.create_dataset("origin_step", data=steps.astype(np.int64))
+        bu.create_dataset("origin_time", data=times.astype(np.float64))
+        ds = bu.create_dataset("nonaffine_increment", shape=(steps.size, len(lags), n, 2),
+                               dtype=np.float32, chunks=(1, len(lags), n, 2))
+        for b in range(steps.size):
+            ds[b] = (0.003 * np.sqrt(np.asarray(lags))[:, None, None]
+                     * rng.laplace(size=(len(lags), n, 2))).astype(np.float32)
+
+
 def main(argv=None) -> int:
+    if argv is None and len(sys.argv) == 4 and sys.argv[1] == "--add-bursts":
+        add_bursts(Path(sys.argv[2]), Path(sys.argv[3]))
+        return 0
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--n", type=int, default=4000)
     ap.add_argument("--frame-steps", type=int, default=2778)
@@ -79,7 +116,10 @@ def main(argv=None) -> int:
     print(f"frame without burst: median {a:.3f} s  {[round(x, 3) for x in plain]}")
     print(f"frame with burst:    median {b:.3f} s  {[round(x, 3) for x in burst]}")
     print(f"burst overhead per origin: {b - a:+.4f} s = {100 * (b - a) / a:+.2f} % of its frame; "
-          f"one origin every {args.every} frames: {100 * share:+.3f} % of the run")
+          f"one origin every {args.every} frames: {100 * share:+.3f} % of the run (medians)")
+    lo = (min(burst) - min(plain)) / (args.every * min(plain))
+    print(f"same from the fastest of each: {min(burst) - min(plain):+.4f} s per origin, "
+          f"{100 * lo:+.3f} % of the run")
     return 0
 
 

@@ -454,7 +454,8 @@ def fig_snapshot(summaries: dict, extra: dict) -> Fig:
 
 def fig_pdfs(summaries: dict) -> Fig:
     f = Fig("fig-2", "Fig. 2", "Figure 2 — pdfs of the tracer velocity v_y",
-            "Probability density of v_y/v_rms for a short and a long window τ (log scale), pooled "
+            "Probability density of v_y/v_rms for the windows τ of analysis.pdf_taus (the paper's "
+            "10⁻³ and 10⁻¹ by default; below one frame from the bursts) on a log scale, pooled "
             "over particles and time origins, with the unit Gaussian (and, for comparison, the "
             "unit-variance exponential). Paper: for τ = 10⁻³ the pdf is broad with exponential-like "
             "tails; for τ = 10⁻¹ it is fitted by a Gaussian.")
@@ -495,10 +496,12 @@ def fig_pdfs(summaries: dict) -> Fig:
 def fig_flatness(summaries: dict) -> Fig:
     f = Fig("fig-3", "Fig. 3", "Figure 3 — flatness F(τ)",
             "F = <v⁴>/<v²>² − 3 of the tracer velocities against the window τ (strain), x and y "
-            "components, with block-jackknife standard errors; 0 for a Gaussian, 3 for an "
-            "exponential; diamonds: the one-step window (the fluctuating velocities of one time "
-            "step, the paper's finest resolution). Black: the paper's values (F ≈ 5 at τ = 10⁻⁷, "
-            "F ≈ 0 for τ > 0.2).")
+            "components, with block-jackknife standard errors, one curve from one time step to "
+            "τ = 1: below one frame the bursts (the non-affine displacement at 1, 2, 3, 4, 6, 10, "
+            "… steps after sparse frames), from one frame on the frames; 0 for a Gaussian, 3 for "
+            "an exponential; diamonds: the one-step window (the curve's first point, the paper's "
+            "finest resolution). Black: the paper's values (F ≈ 5 at τ = 10⁻⁷, F ≈ 0 for "
+            "τ > 0.2; the paper's F is of v_y).")
     fig, (ax,) = _new_figure(6.4, 4.3)
     drawn = False
     tmax = 1.0
@@ -526,6 +529,10 @@ def fig_flatness(summaries: dict) -> Fig:
                             marker="D", ms=5, ls="none", capsize=2, color=st["c"][j],
                             label=f"{_label(e)}, $F_{comp}$, one time step")
         tmax = max(tmax, float(np.nanmax(tau)))
+        src = d.get("source")
+        if isinstance(src, list) and src and "bursts" not in src:
+            f.notes.append(f"{_label(e)}: no bursts in the trajectory: windows between one step and "
+                           f"one frame ({fmt(float(tau[1]) if tau.size > 1 else None, 3)}) not measured")
     if not drawn:
         if not summaries:
             f.missing.append("no engine summary.json for this case")
@@ -639,9 +646,12 @@ def fig_dispersion(summaries: dict) -> Fig:
     f = Fig("fig-6", "Fig. 6", "Figure 6 — relative displacement λ(τ) of pairs in contact",
             "Root-mean-square relative non-affine displacement of pairs in contact at the window "
             "start, x and y components, with standard errors (D against strain). Thick lines: the "
-            "fitted power law λ ∝ τ^α over its fit range; grey dashed: the guides τ^(1/2) (normal "
-            "diffusion) and τ; black dotted: the paper's α = 0.9.")
-    fig, (ax,) = _new_figure(6.4, 4.5)
+            "fitted power law λ ∝ τ^α over its fit range (fixed in the case before the run); grey "
+            "dashed: the guides τ^(1/2) (normal diffusion) and τ; black dotted: the paper's "
+            "α = 0.9. Right: the local slope d ln λ / d ln τ of λ = √((λx² + λy²)/2) between "
+            "windows about 0.2 decade apart, with jackknife standard errors, pairs (filled) and "
+            "single particles (open); shaded: the fit range.")
+    fig, (ax, ax2) = _new_figure(10.0, 4.5, ncols=2)
     drawn = False
     guide = None
     lines = []
@@ -678,7 +688,27 @@ def fig_dispersion(summaries: dict) -> Fig:
                              f"[{fmt(a.get('tau_min'), 3)}, {fmt(a.get('tau_max'), 3)}]; single-particle "
                              f"α = {fmt_pm(sgl.get('value'), sgl.get('stderr'))}")
             elif a.get("reason"):
-                lines.append(f"{_label(e)}: α not computed: {a['reason']}")
+                lines.append(f"{_label(e)}: α {a['reason'] if str(a['reason']).startswith('not computed') else 'not computed: ' + a['reason']}")
+            if a.get("tau_min") and a.get("tau_max"):
+                ax2.axvspan(float(a["tau_min"]), float(a["tau_max"]), color=st["c"][0], alpha=0.08)
+            decades = [r for r in (a.get("per_decade") or []) if isinstance(r, dict)]
+            if decades:
+                lines.append(f"{_label(e)}: α per decade (pairs): " + "; ".join(
+                    f"[{fmt(r.get('tau_min'), 1)}, {fmt(r.get('tau_max'), 1)}] "
+                    + (fmt_pm(r["value"], r.get("stderr")) if r.get("value") is not None
+                       else str(r.get("reason", "not computed")))
+                    for r in decades))
+        for key, fill in (("pair_dispersion", True), ("single_dispersion", False)):
+            sl = _curve(s, key, "local_slope")
+            t_s, v_s = _arr(sl, "tau"), _arr(sl, "slope")
+            if t_s is None or v_s is None:
+                continue
+            se_s = _arr(sl, "stderr")
+            ok = np.isfinite(v_s) & _pos(t_s)
+            ax2.errorbar(t_s[ok], v_s[ok], yerr=None if se_s is None else np.nan_to_num(se_s[ok]),
+                         ls=st["ls"], marker=st["marker"], ms=4, lw=0.9, capsize=2,
+                         color=st["c"][0 if fill else 1], mfc=None if fill else "none",
+                         label=f"{_label(e)}, {'pairs' if fill else 'single'}")
     if not drawn:
         if not summaries:
             f.missing.append("no engine summary.json for this case")
@@ -697,6 +727,13 @@ def fig_dispersion(summaries: dict) -> Fig:
     ax.set_xlabel(r"$\tau$ (strain)")
     ax.set_ylabel(r"$\lambda$ (D)")
     ax.legend(fontsize=7)
+    ax2.axhline(0.9, ls=":", color=PAPER_COLOUR, lw=1.4, label="paper: α = 0.9")
+    ax2.axhline(0.5, ls="--", color="0.45", lw=0.8)
+    ax2.axhline(1.0, ls="--", color="0.7", lw=0.8)
+    ax2.set_xscale("log")
+    ax2.set_xlabel(r"$\tau$ (strain)")
+    ax2.set_ylabel(r"local slope $d\ln\lambda / d\ln\tau$")
+    ax2.legend(fontsize=7)
     f.notes += lines
     return _finish(f, fig)
 
