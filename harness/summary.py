@@ -183,8 +183,9 @@ def analyse_trajectory(traj, settings: Optional[AnalysisSettings] = None,
     def pdf_at(tau: Optional[float]) -> Optional[dict]:
         i = tracers.index_of(tau)
         if i is None or not np.all(np.isfinite(tracers.pdf[i])):
-            why = tracers.flatness_at(tau).reason if i is None else "no histogram at one step without bursts"
-            return {"reason": f"not computed: {why}", "tau": tau}
+            why = (tracers.flatness_at(tau).reason if i is None else
+                   "not computed: no histogram of the one-step window without bursts")
+            return {"reason": why, "tau": tau}
         return {"tau": float(tracers.tau[i]), "v_over_rms": tracers.pdf_centers,
                 "x": tracers.pdf[i, :, 0], "y": tracers.pdf[i, :, 1],
                 "v_rms": tracers.v_rms[i], "flatness_y": float(tracers.flatness["y"][i]),

@@ -19,10 +19,11 @@ are properties that raise :class:`NotComputedError` before ``compute``, ``plot(a
 :class:`PackingStructure`          solid fraction, Z, Z_m (rattlers removed), P(n)
 :class:`StressRatio`               sigma_xy/(-sigma_yy)
 :class:`NonAffineDisplacement`     ds_i(t) (stored per-step sum, or from frames through flips)
-:class:`TracerVelocities`          v(t, t+tau) pdfs and flatness F(tau)
+:class:`TracerVelocities`          v(t, t+tau) pdfs and flatness F(tau), one step to tau_max
+:class:`BurstWindows`              moments of the bursts (windows below one frame)
 :class:`VelocitySpectrum`          E(k) along/across the flow and beta
-:class:`PairDispersion`            lambda(tau) of pairs in contact, alpha
-:class:`SingleParticleDispersion`  lambda(tau) of single particles, alpha
+:class:`PairDispersion`            lambda(tau) of pairs in contact, alpha, local slopes
+:class:`SingleParticleDispersion`  lambda(tau) of single particles, alpha, local slopes
 =================================  ==========================================================
 
 :func:`reconstruction_error` measures the frame reconstruction of ``ds`` against the stored
@@ -31,6 +32,7 @@ per-step sum (command line: ``python -m harness.observables reconstruction-error
 trajectories with known answers: :mod:`harness.observables.synthetic`.
 """
 from harness.observables._base import NotComputedError
+from harness.observables.bursts import BurstWindows
 from harness.observables.diffusion import PairDispersion, SingleParticleDispersion
 from harness.observables.frames import SteadyState, mean_diameter, unflip_cells
 from harness.observables.nonaffine import (NonAffineDisplacement, affine_maps, frame_increments,
@@ -40,7 +42,7 @@ from harness.observables.structure import PackingStructure, StressRatio, remove_
 from harness.observables.tracers import TracerVelocities
 
 __all__ = [
-    "NotComputedError", "SteadyState", "PackingStructure", "StressRatio", "NonAffineDisplacement",
+    "NotComputedError", "BurstWindows", "SteadyState", "PackingStructure", "StressRatio", "NonAffineDisplacement",
     "TracerVelocities", "VelocitySpectrum", "PairDispersion", "SingleParticleDispersion",
     "reconstruction_error", "unflip_cells", "mean_diameter", "affine_maps", "frame_increments",
     "grid_field", "line_spectra", "remove_rattlers",

@@ -243,7 +243,7 @@ class TracerVelocities(Analysis):
         if not self._computed:
             raise RuntimeError("call compute() first")
         if self._reason:
-            return Estimate.missing(self._reason, tau=tau)
+            return Estimate.missing(f"not computed: {self._reason}", tau=tau)
         i = self.index_of(tau)
         if i is None:
             if tau is None or tau < 0.5 * self._interval:
@@ -252,7 +252,8 @@ class TracerVelocities(Analysis):
             else:
                 why = (f"steady state of {(self.nonaffine.displacement.shape[0] - 1) * self._interval:.4g} "
                        f"strain, at least {self.n_blocks} time origins needed")
-            return Estimate.missing(f"window tau = {tau} strain is not available ({why})", tau=tau)
+            return Estimate.missing(f"not computed: window tau = {tau} strain is not available "
+                                    f"({why})", tau=tau)
         extra = {"tau": float(self._tau[i]), "component": "y", "source": str(self._source[i]),
                  "x": _f(self._F[i, 0]), "y": _f(self._F[i, 1]),
                  "x_stderr": _f(self._se[i, 0]), "y_stderr": _f(self._se[i, 1]),
