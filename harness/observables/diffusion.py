@@ -138,11 +138,15 @@ class _Dispersion(Analysis):
         tau, sums = self._tau, self._sums
         mids, vals, ses = [], [], []
         if self._reason is None:
+            last = -np.inf
             for i in range(tau.size):
+                if math.log10(tau[i]) - last < 0.25 * SLOPE_DECADES:
+                    continue    # a window next to the last start (an extra window of a check)
                 j = np.flatnonzero(np.log10(tau / tau[i]) >= SLOPE_DECADES - _TOL)
                 if j.size == 0:
                     break
                 j = int(j[0])
+                last = math.log10(tau[i])
                 pair = sums[[i, j]]
                 good = np.all(pair[:, :, 2] > 0, axis=0)
                 dl = math.log(tau[j] / tau[i])
