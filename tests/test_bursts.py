@@ -206,3 +206,30 @@ def test_validate_refuses_windows_the_data_cannot_support(analysis, bursts, fiel
 
 def test_validate_accepts_the_paper_window_with_bursts():
     parse_case(_shear_case("  diffusion_tau_min: 1.0e-4\n  diffusion_tau_max: 0.1\n"), "windows.yaml")
+
+
+def test_resumed_run_has_the_same_bursts(tmp_path):
+    """A run stopped after a burst origin and resumed from its last checkpoint writes the same
+    bursts (a burst recorded after the checkpoint is dropped and redone)."""
+    text = CASE.replace("FRAMES", "60").replace("BURSTS", "2").replace(
+        "  dt_factor: 0.1\n", "  dt_factor: 0.1\n  checkpoint_every_s: 1.0e-9\n")
+    case = parse_case(text, "bursts_small.yaml")
+    init = ensure_initial_state(case, tmp_path / "init")
+    plan = make_plan(case.case, case.hash)
+    stop = plan.burst_origins[1] + 1     # the frame after the second burst: written, then stopped
+
+    class Stop(Exception):
+        pass
+
+    def stop_at(sim, frame_no):
+        if frame_no == stop:
+            raise Stop()
+
+    whole = run_reference(case, plan, init, tmp_path / "whole")
+    with pytest.raises(Stop):
+        run_reference(case, plan, init, tmp_path / "cut", on_frame=stop_at)
+    resumed = run_reference(case, plan, init, tmp_path / "cut", resume=True)
+    with Trajectory(whole.trajectory) as a, Trajectory(resumed.trajectory) as b:
+        assert np.array_equal(a.burst_origin_step, b.burst_origin_step)
+        for i in range(a.burst_origin_step.size):
+            assert np.array_equal(a.burst_increment(i), b.burst_increment(i))

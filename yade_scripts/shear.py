@@ -250,8 +250,10 @@ def run_burst(origin_no):
             for _ in range(m - done):
                 step()
         done = m
+        t_r = time.perf_counter()
         steps[r], times[r] = O.iter, O.time
         pos[r], box[r] = positions_and_box()
+        BURST_READ[0] += time.perf_counter() - t_r
     if O.iter != origin + BURST_LAGS[-1]:
         raise RuntimeError("burst after frame %d ended at step %d" % (origin_no, O.iter))
     path = os.path.join(FRAMES_DIR, "burst_%06d.npz" % origin_no)
@@ -322,6 +324,7 @@ schedule = frame_steps()
 t_start = time.perf_counter()
 loop_time = 0.0
 burst_time = 0.0      # wall time of the bursts (their steps and the position reads), in loop_time
+BURST_READ = [0.0]    # of which reading the positions and the cell: the bursts' own cost
 write_frame(0, "start")
 frame_no = 1
 for ph in PHASES:
@@ -365,6 +368,7 @@ if frame_no != len(schedule):
 write_json(os.path.join(FRAMES_DIR, "done.json"), {
     "loop_time_s": loop_time,
     "burst_time_s": burst_time,
+    "burst_read_s": BURST_READ[0],
     "bursts": len([f for f in BURST_ORIGINS if f < frame_no]),
     "wall_time_s": time.perf_counter() - t_start,
     "steps": int(O.iter),

@@ -289,8 +289,9 @@ def _convert(frames_dir: Path, traj_path: Path, plan: RunPlan, schedule, state, 
                                        increments=burst_increments(frames_dir, number, plan, step,
                                                                    z["position"], z["box"]))
         writer.set_attr("loop_time_s", float(done["loop_time_s"]))
-        if "burst_time_s" in done:
-            writer.set_attr("burst_time_s", float(done["burst_time_s"]))
+        for key in ("burst_time_s", "burst_read_s"):
+            if key in done:
+                writer.set_attr(key, float(done[key]))
         writer.close()
     except BaseException as exc:
         writer.abandon()
