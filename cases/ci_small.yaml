@@ -30,10 +30,6 @@ numerics:
   dt_factor: 0.1
   output:
     frame_strain: 0.005
-analysis:
-  # fixed before the run (the paper cases' window): three decades ending at 0.1
-  diffusion_tau_min: 1.0e-4
-  diffusion_tau_max: 0.1
 checks:
   engines:
     - {observable: solid_fraction, k: 3.0}

@@ -100,6 +100,18 @@ class RunPlan:
         d["burst_origins"] = tuple(int(f) for f in d.get("burst_origins", ()))
         return RunPlan(**d)
 
+    def fitting_bursts(self) -> tuple[int, ...]:
+        """The ``burst_origins`` that fit the current frame schedule (a shear frame followed by a
+        shear frame further away than the longest lag): a plan whose phases were replaced after
+        :func:`make_plan` (harness.agreement) keeps only those."""
+        if not self.burst_lags or not self.burst_origins:
+            return ()
+        frames = self.frame_steps()
+        want = set(self.burst_origins)
+        return tuple(no for (step, no, kind), (step2, _, kind2) in zip(frames[:-1], frames[1:])
+                     if no in want and kind == "shear" and kind2 == "shear"
+                     and step2 - step > self.burst_lags[-1])
+
     def frame_steps(self) -> list[tuple[int, int, str]]:
         """(global step, frame number, phase kind) of every frame, frame 0 first."""
         out = [(0, 0, "start")]

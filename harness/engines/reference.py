@@ -136,7 +136,7 @@ def run_reference(loaded: LoadedCase, plan: RunPlan, initial_state: Path, run_di
                    desc=f"reference {loaded.case.name}", leave=False, file=sys.stderr)
     last_ckpt = time.perf_counter()
     try:
-        origins = set(plan.burst_origins)
+        origins = set(plan.fitting_bursts())
         for step, frame_no, kind in schedule[next_frame:]:
             if frame_no - 1 in origins:
                 _burst(sim, plan, writer)

@@ -171,7 +171,8 @@ def run_yade(loaded: LoadedCase, plan: RunPlan, initial_state: Path, run_dir: Pa
             stale.unlink()
     if frames_dir.exists():
         shutil.rmtree(frames_dir)
-    run_plan = dataclasses.replace(plan, initial_state=str(initial_state), frames_dir=str(frames_dir))
+    run_plan = dataclasses.replace(plan, initial_state=str(initial_state), frames_dir=str(frames_dir),
+                                   burst_origins=plan.fitting_bursts())
     plan_path = (run_dir / "plan.json").resolve()
     write_text_atomic(plan_path, run_plan.to_json() + "\n")
 
