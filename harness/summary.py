@@ -11,7 +11,8 @@ computed, ``{"value": null, "stderr": null, "reason": "..."}``; no NaN anywhere)
         "solid_fraction", "coordination", "coordination_nonrattler", "rattler_fraction",
         "friction_coefficient":        {value, stderr, error_method, n_blocks, dof,
                                         block_strain, ci95, n_samples},
-        "flatness":                    {tau: [..], x: [..], y: [..], x_stderr, y_stderr, ...},
+        "flatness":                    {tau: [..] (one step to tau_max), x: [..], y: [..],
+                                        x_stderr, y_stderr, source: ['bursts'|'step'|'frames'], ...},
         "flatness_short", "flatness_long", "flatness_step":
                                        {value (F of v_y), stderr, tau, x, y, x_stderr, y_stderr,
                                         mean, mean_stderr, source, ...},
@@ -19,8 +20,10 @@ computed, ``{"value": null, "stderr": null, "reason": "..."}``; no NaN anywhere)
         "diffusion_exponent",
         "diffusion_exponent_single":   {value, stderr, tau_min, tau_max, x: {..}, y: {..},
                                         per_decade: [{tau_min, tau_max, value, stderr | reason}]}},
-     "curves": {"contact_number_histogram", "spectrum", "pair_dispersion",
-                "single_dispersion", "pdf": {"short", "long"},
+     "curves": {"contact_number_histogram", "spectrum",
+                "pair_dispersion", "single_dispersion": {tau, x, y, x_stderr, y_stderr, source,
+                        local_slope: {tau, slope, stderr}},
+                "pdf": {"short", "long"}  (at analysis.pdf_taus),
                 "snapshot", "particle_path"  (report Figs. 1 and 5: harness.observables.figure_data)},
      "notes": [..]}
 """

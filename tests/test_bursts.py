@@ -233,3 +233,22 @@ def test_resumed_run_has_the_same_bursts(tmp_path):
         assert np.array_equal(a.burst_origin_step, b.burst_origin_step)
         for i in range(a.burst_origin_step.size):
             assert np.array_equal(a.burst_increment(i), b.burst_increment(i))
+
+
+def test_fig6_draws_local_slopes_and_alpha_per_decade():
+    from harness import report as R
+
+    tau = [1e-5, 1e-4, 1e-3, 1e-2, 1e-1]
+    lam = [t ** 0.9 for t in tau]
+    curve = {"tau": tau, "x": lam, "y": lam, "x_stderr": [0.0] * 5, "y_stderr": [0.0] * 5,
+             "local_slope": {"tau": [3e-5, 3e-4], "slope": [0.95, 0.9], "stderr": [0.01, 0.02]}}
+    alpha = {"value": 0.9, "stderr": 0.01, "tau_min": 1e-4, "tau_max": 0.1,
+             "per_decade": [{"tau_min": 1e-4, "tau_max": 1e-3, "value": 0.91, "stderr": 0.02},
+                            {"tau_min": 1e-3, "tau_max": 1e-2, "value": None, "stderr": None,
+                             "reason": "not computed: fewer than 3 windows"}]}
+    s = {"observables": {"diffusion_exponent": alpha, "diffusion_exponent_single": alpha},
+         "curves": {"pair_dispersion": curve, "single_dispersion": curve}}
+    f = R.fig_dispersion({"reference": s})
+    text = " ".join(f.notes)
+    assert "α per decade (pairs)" in text and "0.91 ± 0.02" in text and "not computed: fewer" in text
+    assert not f.missing
