@@ -143,7 +143,10 @@ class TracerVelocities(Analysis):
         if bw.available:
             keep = bw.tau < st.interval * (1 - 1e-9)
             n = int(np.count_nonzero(keep))
-            return (bw.tau[keep], bw.sums[keep], bw.hist[keep], np.full(n, bw.n_origins), "bursts")
+            hist = bw.hist[keep]
+            if hist.shape[1] != edges.size - 1:     # a BurstWindows computed on other pdf bins
+                hist = np.full((n, edges.size - 1, 2), np.nan)
+            return (bw.tau[keep], bw.sums[keep], hist, np.full(n, bw.n_origins), "bursts")
         step = StepFlatness(nb, st).compute(traj)
         if step.tau is None or step.block_sums.shape[0] < nb:
             self._short_reason = f"no window below one frame: {bw.reason}; one step: {step.flatness.reason}"
