@@ -77,12 +77,16 @@ class LoadedCase:
     hash: str
 
 
-# Fields added to the schema after results were committed, with the default that reproduces the
-# behaviour from before they existed. At that default they are left out of the canonical form,
-# so adding a field does not change the hash (the identity) of every existing case; set to
-# anything else, they count like every other field.
+# Fields added to the schema after results were committed, with their defaults. At its default
+# such a field is left out of the canonical form, so growing the schema does not change the
+# identity of every existing case file (committed results name the hash of their case); written
+# with another value it counts like every other field. What a newer harness does differently by
+# default (bursts of the tracer windows, the pdf windows) is what the engine and analysis
+# versions record, not the case.
 HASH_NEUTRAL_DEFAULTS: dict[tuple[str, ...], object] = {
     ("numerics", "strain_per_step"): None,
+    ("numerics", "output", "bursts_every"): 10,
+    ("analysis", "pdf_taus"): [1e-3, 1e-1],
 }
 
 

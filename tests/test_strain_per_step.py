@@ -85,16 +85,25 @@ def test_validate_says_what_was_derived(tmp_path):
 
 def test_the_new_field_leaves_existing_hashes_alone():
     """Committed results carry the hash of their case: a field added later must not change it
-    while unset, and must change it once set."""
+    while at its default, and must change it once set to something else."""
+    import hashlib
+    import json
+
     from harness.caseio import HASH_NEUTRAL_DEFAULTS, case_hash
 
     loaded = parse_case(GOOD, "x.yaml")
     assert ("numerics", "strain_per_step") in HASH_NEUTRAL_DEFAULTS
-    import hashlib
-    import json
-
-    full = json.dumps(loaded.case.model_dump(mode="json"), sort_keys=True, separators=(",", ":"))
-    assert '"strain_per_step":null' in full          # the field is in the model ...
-    pre = full.replace(',"strain_per_step":null', "").replace('"strain_per_step":null,', "")
+    d = loaded.case.model_dump(mode="json")
+    assert d["numerics"]["strain_per_step"] is None          # the field is in the model ...
+    for path in HASH_NEUTRAL_DEFAULTS:
+        parent = d
+        for key in path[:-1]:
+            parent = parent[key]
+        del parent[path[-1]]
+    pre = json.dumps(d, sort_keys=True, separators=(",", ":"))
     assert case_hash(loaded.case) == hashlib.sha256(pre.encode()).hexdigest()  # ... not in the hash
     assert parse_case(PER_STEP, "x.yaml").hash != loaded.hash
+    explicit = replace_line(GOOD, "    frame_strain: 0.01\n", "    frame_strain: 0.01\n    bursts_every: 10\n")
+    assert parse_case(explicit, "x.yaml").hash == loaded.hash    # the default written out
+    other = explicit.replace("bursts_every: 10", "bursts_every: 5")
+    assert parse_case(other, "x.yaml").hash != loaded.hash
