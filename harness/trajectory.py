@@ -30,9 +30,20 @@ Layout (H5MD 1.1 conventions; time-dependent elements are groups with ``step``, 
 All frames share one ``step``/``time`` axis (the datasets are repeated per element, as H5MD
 allows). The file is written under ``trajectory.h5.partial`` and renamed when closed, so a reader
 never sees a half-written file; an interrupted writer can be reopened to continue (resume).
+
+Crash safety. The file is created with ``libver=("earliest", "v108")``: HDF5's superblock
+version 3 (``libver="latest"``) carries a "file open for write" flag that a killed writer leaves
+set, and HDF5 then refuses to reopen the file (even with file locking off) until ``h5clear`` is
+run; version 2 has no such flag, and the flock HDF5 takes is released by the kernel when the
+writer dies. HDF5 gives no crash consistency beyond the last flush, so the writer keeps a running
+sha256 of every frame and contact frame it writes (:meth:`TrajectoryWriter.digests`); a
+checkpoint records it, and a resume re-reads the frames it keeps and compares. A file that cannot
+be reopened, or whose kept frames do not match, raises :class:`TrajectoryFormatError` and the
+engine starts that run over (same bits, more time) instead of appending to a damaged file.
 """
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 from dataclasses import dataclass
@@ -46,6 +57,9 @@ from harness.atomic import partial_path
 
 FORMAT = "granulence.trajectory"
 FORMAT_VERSION = 1
+
+#: HDF5 library-version bounds of new files: superblock v2, no write-access flag (module docstring).
+LIBVER = ("earliest", "v108")
 
 PHASES = {"start": 0, "compaction": 1, "shear": 2, "free": 3}
 
@@ -97,7 +111,9 @@ class TrajectoryWriter:
 
     ``resume_after_step``: reopen an interrupted partial file and drop every frame after that
     step (the state of a checkpoint), so that a resumed run appends exactly what an uninterrupted
-    one would have written.
+    one would have written. ``resume_frames`` and ``resume_digests`` (what :meth:`digests` gave
+    when the checkpoint was written) are checked against the frames kept; a file that cannot be
+    opened, holds fewer frames or other bits raises :class:`TrajectoryFormatError`.
     """
 
     #: frames are buffered in memory and appended in blocks (one HDF5 resize per block, not per
@@ -109,7 +125,8 @@ class TrajectoryWriter:
                  mass: np.ndarray, inertia: np.ndarray, case_text: str, case_hash: str,
                  engine: str, engine_version: str, dt: float, lz: float = 0.0,
                  extra: Optional[dict] = None, optional_fields: tuple[str, ...] = _OPTIONAL_N2,
-                 resume_after_step: Optional[int] = None):
+                 resume_after_step: Optional[int] = None, resume_frames: Optional[int] = None,
+                 resume_digests: Optional[dict] = None):
         self.path = Path(path)
         self.tmp = partial_path(self.path)
         self.n = int(n_particles)
@@ -121,13 +138,13 @@ class TrajectoryWriter:
         for name in self.optional_fields:
             if name not in _OPTIONAL_N2:
                 raise ValueError(f"unknown optional trajectory field {name!r}")
-        if resume_after_step is not None and self.tmp.exists():
-            self.f = h5py.File(self.tmp, "r+")
-            self._check_own(self.f)
-            self._truncate(int(resume_after_step))
+        self._hash_frames = hashlib.sha256()
+        self._hash_contacts = hashlib.sha256()
+        if resume_after_step is not None:
+            self._reopen(int(resume_after_step), resume_frames, resume_digests)
             return
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self.f = h5py.File(self.tmp, "w", libver="latest")
+        self.f = h5py.File(self.tmp, "w", libver=LIBVER)
         f = self.f
         h5 = f.create_group("h5md")
         h5.attrs["version"] = np.array([1, 1], dtype=np.int32)
@@ -173,8 +190,64 @@ class TrajectoryWriter:
         f.flush()
 
     # -- resume ----------------------------------------------------------------------------------
-    def _check_own(self, f: h5py.File) -> None:
-        _check_format(f, str(self.tmp))
+    def _reopen(self, last_step: int, frames: Optional[int], digests: Optional[dict]) -> None:
+        if not self.tmp.exists():
+            raise TrajectoryFormatError(f"{self.tmp}: missing (nothing to resume)")
+        try:
+            self.f = h5py.File(self.tmp, "r+")
+        except Exception as exc:  # HDF5 reports damage as OSError, KeyError, ValueError, ...
+            raise TrajectoryFormatError(f"{self.tmp}: cannot reopen ({type(exc).__name__}: "
+                                        f"{str(exc).splitlines()[0] if str(exc) else ''})") from None
+        try:
+            _check_format(self.f, str(self.tmp))
+            self._truncate(last_step)
+            kept = int(self.f["particles/discs/position/step"].shape[0])
+            if frames is not None and kept != frames:
+                raise TrajectoryFormatError(f"{self.tmp}: {kept} frames up to step {last_step}, "
+                                            f"the checkpoint recorded {frames}")
+            self._rehash()
+            if digests is not None and digests != self.digests():
+                raise TrajectoryFormatError(f"{self.tmp}: the frames kept differ from those the "
+                                            "checkpoint recorded (damaged by the interruption)")
+        except TrajectoryFormatError:
+            self.abandon()
+            raise
+        except Exception as exc:
+            self.abandon()
+            raise TrajectoryFormatError(f"{self.tmp}: damaged ({type(exc).__name__}: {exc})") from None
+
+    def _rehash(self) -> None:
+        """Recompute the running digests from the frames in the file (in write order)."""
+        discs, obs = self.f["particles/discs"], self.f["observables"]
+        fields = [discs[k]["value"] for k in ("position", "velocity", "angular_velocity") + self.optional_fields]
+        scal = [discs["position/step"], discs["position/time"], obs["strain/value"], obs["phase/value"],
+                discs["box/edges/value"], obs["velocity_gradient/value"], obs["stress/value"]]
+        n = int(discs["position/step"].shape[0])
+        scal_data = [ds[...] for ds in scal]
+        for k in range(n):
+            self._hash_frame([ds[k] for ds in fields] + [a[k] for a in scal_data])
+        con = self.f["connectivity/contacts"]
+        offsets = con["offsets"][...]
+        steps, times = con["step"][...], con["time"][...]
+        for c in range(steps.shape[0]):
+            a, b = int(offsets[c]), int(offsets[c + 1])
+            self._hash_contact(steps[c], times[c], [con[k][a:b] for k in
+                                                    ("pairs", "image", "normal_force", "shear_force")])
+
+    def _hash_frame(self, arrays: list) -> None:
+        for a in arrays:
+            self._hash_frames.update(np.ascontiguousarray(a).tobytes())
+
+    def _hash_contact(self, step: Any, time: Any, arrays: list) -> None:
+        h = self._hash_contacts
+        h.update(np.int64(step).tobytes())
+        h.update(np.float64(time).tobytes())
+        for a in arrays:
+            h.update(np.ascontiguousarray(a).tobytes())
+
+    def digests(self) -> dict:
+        """sha256 of every frame and contact frame written so far (for a checkpoint)."""
+        return {"frames": self._hash_frames.hexdigest(), "contacts": self._hash_contacts.hexdigest()}
 
     def _truncate(self, last_step: int) -> None:
         f = self.f
@@ -226,12 +299,17 @@ class TrajectoryWriter:
                      box=np.array(box, np.float64), velocity_gradient=np.array(velocity_gradient, np.float64),
                      stress=np.array(stress, np.float64))
         self._frames.append(frame)
+        # the same bytes, in the same order, as _rehash reads back from the file
+        self._hash_frame([frame[k] for k in ("position", "velocity", "angular_velocity") + self.optional_fields]
+                         + [np.int64(frame["step"]), np.float64(frame["time"]), np.float64(frame["strain"]),
+                            np.int8(frame["phase"]), frame["box"], frame["velocity_gradient"], frame["stress"]])
         if contacts is not None:
-            self._contact_frames.append((int(step), float(time), ContactFrame(
-                np.asarray(contacts.pairs, np.int32).reshape(-1, 2),
-                np.asarray(contacts.image, np.int32).reshape(-1, 2),
-                np.asarray(contacts.normal_force, np.float64).reshape(-1, 2),
-                np.asarray(contacts.shear_force, np.float64).reshape(-1, 2))))
+            cf = ContactFrame(np.asarray(contacts.pairs, np.int32).reshape(-1, 2),
+                              np.asarray(contacts.image, np.int32).reshape(-1, 2),
+                              np.asarray(contacts.normal_force, np.float64).reshape(-1, 2),
+                              np.asarray(contacts.shear_force, np.float64).reshape(-1, 2))
+            self._contact_frames.append((int(step), float(time), cf))
+            self._hash_contact(int(step), float(time), [cf.pairs, cf.image, cf.normal_force, cf.shear_force])
         if len(self._frames) >= self._block:
             self._write_block()
 
@@ -262,9 +340,11 @@ class TrajectoryWriter:
                 _append_rows(con[name], np.concatenate([getattr(c[2], name) for c in cframes]))
 
     def flush(self) -> None:
-        """Write the buffered frames and flush the file (before a checkpoint)."""
+        """Write the buffered frames, flush the file and fsync it (before a checkpoint: the
+        checkpoint must never be on disk ahead of the frames it counts)."""
         self._write_block()
         self.f.flush()
+        _fsync_h5(self.f)
 
     def set_attr(self, key: str, value: Any) -> None:
         """Record run metadata (wall time, ...) in /parameters."""
@@ -273,8 +353,11 @@ class TrajectoryWriter:
     def close(self) -> Path:
         """Finish the file and move it to its final name; returns that name."""
         self._write_block()
+        self.f.flush()
+        _fsync_h5(self.f)
         self.f.close()
         os.replace(self.tmp, self.path)
+        _fsync_dir(self.path.parent)
         return self.path
 
     def abandon(self) -> None:
@@ -284,6 +367,28 @@ class TrajectoryWriter:
             self.f.close()
         except Exception:  # pragma: no cover - already closed
             pass
+
+
+def _fsync_h5(f: h5py.File) -> None:
+    """fsync an open HDF5 file (sec2 driver: the handle is the POSIX descriptor)."""
+    try:
+        fd = f.id.get_vfd_handle()
+    except Exception:  # pragma: no cover - another driver; flush() is all we can do
+        return
+    if isinstance(fd, int) and fd >= 0:
+        os.fsync(fd)
+
+
+def _fsync_dir(folder: Path) -> None:
+    """fsync a folder, so that a rename in it survives a power loss."""
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:  # pragma: no cover
+        return
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
 
 
 def _check_format(f: h5py.File, name: str) -> None:

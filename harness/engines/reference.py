@@ -5,6 +5,14 @@ time (``checkpoint.npz`` beside the partial trajectory); ``resume=True`` continu
 one, and the resumed run is bitwise identical to an uninterrupted one (the checkpoint holds every
 array the step loop reads, the neighbour list included). On a blow-up the last good state is
 saved as ``last_good.npz`` and the run stops with one line saying where and why.
+
+Crash safety (a ``kill -9`` at any moment): a checkpoint is written only after the frames it
+counts are flushed and fsynced, under a temporary name, fsynced, and renamed into place; the
+one before it is kept as ``checkpoint.prev.npz``. A resume takes the newest checkpoint that
+loads and whose frame count and frame digests match the partial trajectory
+(:class:`harness.trajectory.TrajectoryWriter`); when none does (a truncated or garbage
+checkpoint, a damaged partial file) it says so in one line and starts the run over, which gives
+the same bits. A resume after the trajectory was published reuses it.
 """
 from __future__ import annotations
 
@@ -18,7 +26,12 @@ from harness.atomic import partial_path
 from harness.caseio import LoadedCase
 from harness.engines import EngineError, RunInfo
 from harness.run_plan import PhasePlan, RunPlan
-from harness.trajectory import PHASES, ContactFrame, TrajectoryWriter
+from harness.trajectory import (PHASES, ContactFrame, Trajectory, TrajectoryFormatError,
+                                TrajectoryWriter, _fsync_dir)
+
+CHECKPOINT = "checkpoint.npz"
+CHECKPOINT_PREV = "checkpoint.prev.npz"
+CHECKPOINT_NEW = "checkpoint.new.npz"
 
 
 def engine_version(plan: RunPlan) -> str:
@@ -69,6 +82,80 @@ def _contacts(sim) -> ContactFrame:
     return ContactFrame(c["pairs"], c["image"], c["normal_force"], c["shear_force"])
 
 
+def _checkpoint_files(run_dir: Path) -> list[Path]:
+    """Every file a checkpoint write can leave behind (for clean-up)."""
+    names = (CHECKPOINT, CHECKPOINT_PREV, CHECKPOINT_NEW)
+    return [run_dir / n for n in names] + [partial_path(run_dir / n) for n in names]
+
+
+def save_checkpoint(sim, run_dir: Path, extra: dict) -> None:
+    """Write ``checkpoint.npz`` so that a crash at any moment leaves a loadable one (or the
+    previous one): temporary name, fsync, keep the old as ``checkpoint.prev.npz``, rename."""
+    new, ckpt, prev = run_dir / CHECKPOINT_NEW, run_dir / CHECKPOINT, run_dir / CHECKPOINT_PREV
+    sim.save_checkpoint(new, extra=extra)
+    with open(new, "rb") as fh:
+        os.fsync(fh.fileno())
+    if ckpt.exists():
+        os.replace(ckpt, prev)
+    os.replace(new, ckpt)
+    _fsync_dir(run_dir)
+
+
+def _load_any(path: Path):
+    """(sim, extra) of a checkpoint file, or the one-line reason it cannot be used."""
+    from reference_engine.simulate import Simulation
+
+    try:
+        sim, extra = Simulation.load_checkpoint(path)
+        int(extra["frames_written"])
+        return sim, extra
+    except Exception as exc:  # a truncated zip, garbage, a missing array: all mean "unusable"
+        return f"{path.name}: unreadable ({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''})"
+
+
+def _resume_point(run_dir: Path, traj: Path, loaded: LoadedCase, writer_args: dict, log):
+    """The newest checkpoint consistent with the partial trajectory: (sim, frames, writer), or
+    None with the reasons written to ``log``."""
+    loaded_ckpts, reasons = [], []
+    for path in (run_dir / CHECKPOINT, run_dir / CHECKPOINT_NEW, run_dir / CHECKPOINT_PREV):
+        if not path.exists():
+            continue
+        got = _load_any(path)
+        if isinstance(got, str):
+            reasons.append(got)
+            continue
+        sim, extra = got
+        if extra.get("case_hash") != loaded.hash:
+            raise EngineError(f"{path}: checkpoint of another version of case {loaded.case.name}; "
+                              "run without --resume")
+        loaded_ckpts.append((int(extra["frames_written"]), path, sim, extra))
+    for frames, path, sim, extra in sorted(loaded_ckpts, key=lambda t: -t[0]):
+        try:
+            writer = TrajectoryWriter(traj, resume_after_step=sim.step, resume_frames=frames,
+                                      resume_digests=extra.get("digests"), **writer_args)
+        except TrajectoryFormatError as exc:
+            reasons.append(f"{path.name}: {exc}")
+            continue
+        return sim, frames, writer
+    for r in reasons:
+        print(f"resume: {r}", file=log, flush=True)
+    return None
+
+
+def _published(traj: Path, loaded: LoadedCase, n_frames: int) -> Optional[Trajectory]:
+    """The published trajectory of this case if it is complete (a crash after the publish)."""
+    if not traj.exists():
+        return None
+    try:
+        t = Trajectory(traj)
+    except Exception:
+        return None
+    if t.case_hash == loaded.hash and t.n_frames == n_frames and "loop_time_s" in t.attrs:
+        return t
+    t.close()
+    return None
+
+
 def run_reference(loaded: LoadedCase, plan: RunPlan, initial_state: Path, run_dir: Path, *,
                   resume: bool = False, on_frame=None) -> RunInfo:
     """Run the plan; returns what the dispatcher needs to write the summary."""
@@ -79,7 +166,6 @@ def run_reference(loaded: LoadedCase, plan: RunPlan, initial_state: Path, run_di
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     traj = run_dir / "trajectory.h5"
-    ckpt = run_dir / "checkpoint.npz"
     log = open(run_dir / "run.log", "a" if resume else "w", encoding="utf-8")
     schedule = plan.frame_steps()
     version = engine_version(plan)
@@ -90,16 +176,36 @@ def run_reference(loaded: LoadedCase, plan: RunPlan, initial_state: Path, run_di
                        extra={"skin": plan.skin, "variant": plan.variant, "threads": plan.threads})
     next_frame = 0
     sim = None
-    if resume and ckpt.exists() and partial_path(traj).exists():
-        sim, extra = Simulation.load_checkpoint(ckpt)
-        if extra.get("case_hash") != loaded.hash:
-            raise EngineError(f"{ckpt}: checkpoint of another version of case {loaded.case.name}; "
-                              "run without --resume")
-        next_frame = int(extra["frames_written"])
-        writer = TrajectoryWriter(traj, resume_after_step=sim.step, **writer_args)
+    point = None
+    if resume:
+        done = _published(traj, loaded, len(schedule))
+        if done is not None:
+            with done:
+                print(f"resume: {traj.name} is complete (step {int(done.step[-1])}); reusing it",
+                      file=log, flush=True)
+                info = RunInfo(engine="reference", engine_version=version, n_particles=init.n,
+                               steps=int(done.step[-1]), strain=float(done.strain[-1]),
+                               wall_time_s=float(done.attrs.get("wall_time_s", 0.0)),
+                               loop_time_s=float(done.attrs["loop_time_s"]), trajectory=traj,
+                               extra={"n_rebuilds": int(done.attrs.get("n_rebuilds", 0)),
+                                      "n_flips": int(done.attrs.get("n_flips", 0)),
+                                      "threads": plan.threads, "variant": plan.variant})
+            for stale in _checkpoint_files(run_dir):
+                stale.unlink(missing_ok=True)
+            log.close()
+            return info
+        if partial_path(traj).exists() or any(p.exists() for p in _checkpoint_files(run_dir)):
+            point = _resume_point(run_dir, traj, loaded, writer_args, log)
+            if point is None:
+                msg = (f"harness run: warning: {run_dir}: no checkpoint matches the partial "
+                       f"trajectory (reasons in {run_dir / 'run.log'}); starting the run over")
+                print(msg, file=sys.stderr)
+                print(msg, file=log, flush=True)
+    if point is not None:
+        sim, next_frame, writer = point
         print(f"resumed at step {sim.step} (frame {next_frame})", file=log, flush=True)
     else:
-        for stale in (traj, partial_path(traj), ckpt):
+        for stale in [traj, partial_path(traj)] + _checkpoint_files(run_dir):
             if stale.exists():
                 stale.unlink()
         sim = Simulation(init, _params(plan), track_nonaffine=True)
@@ -128,7 +234,8 @@ def run_reference(loaded: LoadedCase, plan: RunPlan, initial_state: Path, run_di
                 bar.update(sim.step - bar.n)
             if time.perf_counter() - last_ckpt > plan.checkpoint_every_s and frame_no + 1 < len(schedule):
                 writer.flush()
-                sim.save_checkpoint(ckpt, extra={"frames_written": frame_no + 1, "case_hash": loaded.hash})
+                save_checkpoint(sim, run_dir, {"frames_written": frame_no + 1, "case_hash": loaded.hash,
+                                               "digests": writer.digests()})
                 last_ckpt = time.perf_counter()
                 print(f"checkpoint at step {sim.step} (frame {frame_no})", file=log, flush=True)
     except BlowUp as exc:
@@ -151,9 +258,10 @@ def run_reference(loaded: LoadedCase, plan: RunPlan, initial_state: Path, run_di
     writer.set_attr("wall_time_s", time.perf_counter() - t_start)
     writer.set_attr("n_rebuilds", sim.n_rebuilds)
     writer.set_attr("n_flips", sim.n_flips)
+    writer.set_attr("loop_time_s", sim.wall_loop_s)
     writer.close()
-    if ckpt.exists():
-        ckpt.unlink()
+    for stale in _checkpoint_files(run_dir):
+        stale.unlink(missing_ok=True)
     wall = time.perf_counter() - t_start
     print(f"done: {sim.step} steps, strain {sim.strain:.6g}, {sim.n_rebuilds} list builds, "
           f"{sim.n_flips} flips, loop {sim.wall_loop_s:.2f} s, wall {wall:.2f} s", file=log, flush=True)
