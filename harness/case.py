@@ -443,14 +443,15 @@ def cross_field_problems(case: Case) -> list[tuple[tuple, str]]:
 
     width, height = estimated_dense_cell(case)
     need = minimum_cell_size(case)
-    if min(width, height) < need:
+    if not min(width, height) >= need:  # also when the size is nan (extreme diameters)
         if isinstance(p, GeneratedPacking):
-            scale = (need / min(width, height)) ** 2
-            n_need = int(math.ceil(p.n_particles * scale))
+            scale = (need / min(width, height)) ** 2 if min(width, height) > 0 else math.inf
+            n_need = p.n_particles * scale
+            hint = f"use n_particles >= {math.ceil(n_need)} or" if math.isfinite(n_need) else "use"
             out.append((("packing", "n_particles"),
                         f"N={p.n_particles} gives a compacted cell about {min(width, height):.3g} wide; "
                         f"the engines need at least {need:.3g} (unique periodic images; YADE's collider): "
-                        f"use n_particles >= {n_need} or a smaller d_max"))
+                        f"{hint} a smaller d_max"))
         else:
             out.append((("packing", "cell"),
                         f"cell {min(width, height):.3g} is smaller than {need:.3g} "

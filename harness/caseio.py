@@ -19,6 +19,7 @@ import yaml
 from pydantic import BaseModel, ValidationError
 
 from harness.case import Case, cross_field_problems
+from harness.case_bounds import derived_problems
 
 MAX_CASE_BYTES = 1_000_000
 MAX_DEPTH = 20
@@ -134,11 +135,22 @@ def _walk(node: yaml.Node, path: tuple, lines: _Lines, problems: list[tuple[int,
 def _parse_yaml(text: str, fname: str) -> tuple[Any, _Lines]:
     """Strict YAML parse; raises CaseError with line numbers."""
     try:
+        # The event stream is parsed without recursion; the composer below recurses once per
+        # level, so the depth is checked here first (600 levels would end in a RecursionError).
+        depth = 0
         for event in yaml.parse(text, Loader=_CaseLoader):
             if isinstance(event, yaml.AliasEvent) or getattr(event, "anchor", None):
                 raise CaseError([Problem(fname, event.start_mark.line + 1, "(file)",
                                          "YAML anchors and aliases (&name, *name) are not allowed "
                                          "in case files; write the values out")])
+            if isinstance(event, yaml.CollectionStartEvent):
+                depth += 1
+                if depth > MAX_DEPTH + 1:
+                    raise CaseError([Problem(fname, event.start_mark.line + 1, "(file)",
+                                             f"nested deeper than {MAX_DEPTH} levels; a case file "
+                                             "is a few levels of mappings and lists")])
+            elif isinstance(event, yaml.CollectionEndEvent):
+                depth -= 1
         loader = _CaseLoader(text)
         try:
             node = loader.get_single_node()
@@ -325,7 +337,14 @@ def parse_case(text: str, fname: str = "<case>") -> LoadedCase:
             path = _data_path(tuple(err["loc"]), data)
             problems.append(Problem(fname, lines.line_of(path), _dotted(path), _message(err, path, data)))
         raise CaseError(problems) from None
-    for path, msg in cross_field_problems(case):
+    try:
+        cross = cross_field_problems(case)
+        # derived quantities (dt, steps, frames, memory) only mean something for a coherent case
+        cross = cross or derived_problems(case)
+    except ArithmeticError as exc:  # a value so extreme that the checks' own arithmetic fails
+        cross = [((), f"values too extreme to check ({type(exc).__name__}: {exc}); keep every "
+                      "number within a few decades of the shipped cases")]
+    for path, msg in cross:
         problems.append(Problem(fname, lines.line_of(path), _dotted(path), msg))
     from harness.paper import paper_value_problems
 

@@ -1,16 +1,22 @@
-"""Command line: ``harness validate|schema|run|compare|report|bench|demo|sweep`` (DESIGN 4).
+"""Command line: ``harness validate|schema|run|compare|report|bench|demo|sweep``.
 
-Exit codes: 0 success, 1 a check failed, 2 bad input or an engine failure.
+Exit codes: 0 success, 1 a check failed, 2 bad input or an engine failure (one line naming the
+file and the fix), 3 an internal error of the harness (a bug: one line on the terminal, the
+traceback in the run's run.log or in DIR/harness-error.log), 130 interrupted (Ctrl-C), 143
+stopped by SIGTERM.
 """
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 from typing import Callable, Optional, Sequence
 
-EXIT_OK, EXIT_FAIL, EXIT_BAD = 0, 1, 2
+EXIT_OK, EXIT_FAIL, EXIT_BAD, EXIT_INTERNAL = 0, 1, 2, 3
+EXIT_SIGINT, EXIT_SIGTERM = 130, 143
+ERROR_LOG = "harness-error.log"
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
@@ -50,6 +56,12 @@ def _load_or_exit(path: str):
 def _cmd_run(args: argparse.Namespace) -> int:
     from harness.engines import EngineError, run_engine
 
+    import math
+
+    if args.timeout is not None and not (math.isfinite(args.timeout) and args.timeout > 0):
+        print(f"harness run: --timeout must be a positive number of seconds (found {args.timeout:g})",
+              file=sys.stderr)
+        return EXIT_BAD
     loaded = _load_or_exit(args.case)
     if loaded is None:
         return EXIT_BAD
@@ -109,7 +121,9 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="harness", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="harness", description=__doc__.splitlines()[0],
+                                 epilog=" ".join(__doc__.split("\n\n")[1].split()),
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = ap.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("validate", help="check case files")
@@ -161,14 +175,78 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+class Terminated(BaseException):
+    """SIGTERM, raised in the main thread so that clean-up (YADE, locks, records) runs."""
+
+
+def _on_sigterm(signum, frame) -> None:
+    raise Terminated()
+
+
+def _error_log(args: argparse.Namespace) -> Path:
+    """Where the traceback of an internal error goes: the run's run.log for ``harness run``,
+    else DIR/harness-error.log (DIR the command's output folder), else the temporary folder."""
+    import tempfile
+
+    out = getattr(args, "out", None) or getattr(args, "dir", None)
+    if args.command == "run" and out:
+        try:
+            from harness.caseio import load_case
+            from harness.engines import run_directory
+
+            rdir = run_directory(Path(out), load_case(args.case).case.name, args.engine)
+            if rdir.is_dir():
+                return rdir / "run.log"
+        except Exception:
+            pass
+    if out and Path(out).is_dir():
+        return Path(out) / ERROR_LOG
+    return Path(tempfile.gettempdir()) / f"harness-error-{os.getpid()}.log"
+
+
+def _internal_error(args: argparse.Namespace, exc: BaseException) -> int:
+    import datetime
+    import traceback
+
+    path = _error_log(args)
+    try:
+        with open(path, "a", encoding="utf-8") as fh:
+            fh.write(f"\n--- harness internal error, "
+                     f"{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M:%S} UTC, "
+                     f"argv: {' '.join(sys.argv)}\n")
+            fh.write("".join(traceback.format_exception(type(exc), exc, exc.__traceback__)))
+        where = f"traceback in {path}"
+    except OSError:
+        where = "the traceback could not be written"
+    first = str(exc).splitlines()[0] if str(exc) else ""
+    print(f"harness {args.command}: internal error ({type(exc).__name__}: {first[:200]}); {where}; "
+          "this is a bug of the harness, please report it with that file", file=sys.stderr)
+    return EXIT_INTERNAL
+
+
 def main(argv: Optional[Sequence[str]] = None) -> int:
     args = build_parser().parse_args(argv)
     func: Callable[[argparse.Namespace], int] = args.func
+    import signal
+    import threading
+
+    if threading.current_thread() is threading.main_thread():
+        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    else:  # pragma: no cover - called from a worker thread: leave signals alone
+        previous = None
     try:
         return func(args)
     except KeyboardInterrupt:
         print("harness: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_SIGINT
+    except Terminated:
+        print("harness: stopped (SIGTERM)", file=sys.stderr)
+        return EXIT_SIGTERM
+    except Exception as exc:
+        return _internal_error(args, exc)
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

@@ -57,7 +57,29 @@ def cached_summary(loaded: LoadedCase, engine: str, out: Path) -> Optional[dict]
             return None
     except Exception:
         return None
+    from harness.run_state import attempt_failed
+
+    if attempt_failed(path.parent) or not _trajectory_matches(traj, summary):
+        return None
     return summary
+
+
+def _trajectory_matches(traj_path: Path, summary: dict) -> bool:
+    """Whether ``trajectory.h5`` opens, ends at the summary's step and its last frame reads (a
+    truncated or damaged file makes the run be redone instead of reusing its summary)."""
+    from harness.trajectory import Trajectory
+
+    try:
+        with Trajectory(traj_path) as t:
+            if t.n_frames == 0 or int(t.step[-1]) != int(summary.get("steps", -1)):
+                return False
+            t.position(t.n_frames - 1)
+            t.velocity(t.n_frames - 1)
+            if t.contact_step.shape[0]:
+                t.contacts(int(t.contact_step.shape[0]) - 1)
+    except Exception:
+        return False
+    return True
 
 
 def _value(summary: dict, observable: str) -> tuple[Optional[float], Optional[float], str]:
@@ -158,8 +180,12 @@ def compare_case(loaded: LoadedCase, out: Path, *, engines: Optional[list[str]] 
         reused[engine] = False
     checks = engine_checks(loaded, summaries) + paper_checks(loaded, summaries) + \
         analytic_checks(loaded, out, names)
+    left_out = [] if "reference" in summaries and "yade" in summaries else \
+        [c.observable for c in loaded.case.checks.engines]
     result = {"schema": SCHEMA, "case": loaded.case.name, "case_hash": loaded.hash,
               "tier": loaded.case.tier, "engines": names, "reused": reused,
+              "left_out": {"engine_checks": left_out,
+                           "reason": f"only {', '.join(names)} ran" if left_out else ""},
               "passed": bool(checks) and all(c["passed"] for c in checks), "checks": checks,
               "n_checks": len(checks),
               "n_failed": sum(1 for c in checks if c["status"] == "fail"),
@@ -197,10 +223,12 @@ def compare_case_cli(case_path: str, out: Path, *, engines: Optional[list[str]] 
         for p in exc.problems:
             print(p, file=sys.stderr)
         return EXIT_BAD
+    from harness.trajectory import TrajectoryFormatError
+
     try:
         result = compare_case(loaded, out, engines=engines, rerun=rerun)
-    except EngineError as exc:
-        print(f"harness compare: {exc}", file=sys.stderr)
+    except (EngineError, TrajectoryFormatError) as exc:
+        print(f"harness compare: {str(exc).splitlines()[0]}", file=sys.stderr)
         return EXIT_BAD
     print(format_table(result))
     try:
@@ -211,6 +239,9 @@ def compare_case_cli(case_path: str, out: Path, *, engines: Optional[list[str]] 
     except ImportError:  # pragma: no cover - report module not installed
         pass
     verdict = "PASS" if result["passed"] else "FAIL"
+    skipped = result.get("left_out", {}).get("engine_checks") or []
+    skipped_text = (f"; {len(skipped)} engine-against-engine checks left out ("
+                    f"{result['left_out']['reason']})") if skipped else ""
     print(f"{loaded.case.name}: {verdict} ({result['n_checks']} checks, {result['n_failed']} failed, "
-          f"{result['n_not_computed']} not computed)")
+          f"{result['n_not_computed']} not computed{skipped_text})")
     return EXIT_OK if result["passed"] else EXIT_FAIL

@@ -48,26 +48,52 @@ def run_directory(out: Path, case_name: str, engine: str) -> Path:
 
 def run_engine(loaded: LoadedCase, engine: str, out: Path, *, resume: bool = False,
                timeout_s: Optional[float] = None) -> dict:
-    """Run ``engine`` on the case; writes trajectory.h5, run.log and summary.json; returns the summary."""
-    from harness.engines.initial import ensure_initial_state
+    """Run ``engine`` on the case; writes trajectory.h5, run.log and summary.json; returns the summary.
+
+    The run directory is locked for the run (:mod:`harness.run_state`: a second run into it stops
+    with "already running (pid N)") and ``last_attempt.json`` records how the attempt ended."""
     from harness.run_plan import make_plan
-    from harness.summary import build_summary, write_summary
 
     if engine not in loaded.case.engines:
         raise EngineError(f"case {loaded.case.name} does not list engine '{engine}' "
                           f"(engines: {', '.join(loaded.case.engines)})")
-    from reference_engine.prepare import PreparationError
-    from reference_engine.simulate import BlowUp
+    from harness.run_state import RunLocked, record_attempt, run_lock
 
     plan = make_plan(loaded.case, loaded.hash)
     case_dir = Path(out) / loaded.case.name
+    rdir = run_directory(out, loaded.case.name, engine)
+    try:
+        with run_lock(rdir):
+            started = record_attempt(rdir, "running")
+            try:
+                summary = _run_locked(loaded, engine, plan, case_dir, rdir, resume=resume,
+                                      timeout_s=timeout_s)
+            except BaseException as exc:
+                # a failed attempt over a good run must not leave the old summary looking current
+                msg = str(exc).splitlines()[0] if str(exc) else ""
+                record_attempt(rdir, "failed", started=started,
+                               error=f"{type(exc).__name__}: {msg}"[:500] if not isinstance(exc, EngineError)
+                               else msg[:500])
+                raise
+            record_attempt(rdir, "ok", started=started)
+            return summary
+    except RunLocked as exc:
+        raise EngineError(str(exc)) from None
+
+
+def _run_locked(loaded: LoadedCase, engine: str, plan, case_dir: Path, rdir: Path, *,
+                resume: bool, timeout_s: Optional[float]) -> dict:
+    """The body of :func:`run_engine`, run while holding the run directory's lock."""
+    from harness.engines.initial import ensure_initial_state
+    from harness.summary import build_summary, write_summary
+    from reference_engine.prepare import PreparationError
+    from reference_engine.simulate import BlowUp
+
     try:
         initial = ensure_initial_state(loaded, case_dir)
     except (PreparationError, BlowUp) as exc:
         raise EngineError(f"preparation of case {loaded.case.name} (reference engine): {exc}",
                           blow_up=isinstance(exc, BlowUp)) from None
-    rdir = run_directory(out, loaded.case.name, engine)
-    rdir.mkdir(parents=True, exist_ok=True)
     if engine == "reference":
         from harness.engines.reference import run_reference
 

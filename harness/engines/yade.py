@@ -142,6 +142,25 @@ def _kill_group(proc: subprocess.Popen) -> None:
     proc.wait()
 
 
+_PR_SET_PDEATHSIG = 1
+
+
+def _die_with_parent(parent_pid: int):
+    """A ``preexec_fn`` that makes the kernel SIGKILL YADE when the harness dies, however it dies
+    (``kill -9`` included, where no Python code of the harness runs): prctl(PR_SET_PDEATHSIG).
+    If the harness died between fork and prctl, the child ends itself."""
+    import ctypes
+
+    libc = ctypes.CDLL(None, use_errno=True)
+
+    def preexec() -> None:
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+        if os.getppid() != parent_pid:
+            os._exit(137)
+
+    return preexec
+
+
 def _command(install) -> list[str]:
     return [install.interpreter, str(LAUNCH), str(SHEAR)]
 
@@ -190,7 +209,8 @@ def run_yade(loaded: LoadedCase, plan: RunPlan, initial_state: Path, run_dir: Pa
             log.flush()
             proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=log,
                                     stderr=subprocess.STDOUT, env=env, cwd=str(run_dir),
-                                    start_new_session=True)
+                                    start_new_session=True,
+                                    preexec_fn=_die_with_parent(os.getpid()))
             try:
                 with _progress(n_frames, f"yade {plan.case}") as bar:
                     while True:

@@ -28,15 +28,26 @@ class YadeInstall:
 @lru_cache(maxsize=1)
 def find_yade() -> YadeInstall:
     """Locate YADE from its launcher script (``yade-double``, what ``yade`` links to)."""
-    launcher = os.environ.get("HARNESS_YADE") or shutil.which("yade-double") or shutil.which("yade")
+    from_env = os.environ.get("HARNESS_YADE")
+    launcher = from_env or shutil.which("yade-double") or shutil.which("yade")
     if not launcher:
         raise YadeNotFound(f"YADE not found on PATH; {INSTALL_HINT}")
-    text = Path(launcher).read_text(errors="replace")
+    source = f"HARNESS_YADE={from_env}" if from_env else launcher
+    fix = ("set HARNESS_YADE to YADE's launcher script (e.g. /usr/bin/yade-double) or unset it"
+           if from_env else INSTALL_HINT)
+    if not Path(launcher).is_file():
+        what = "is a directory" if Path(launcher).is_dir() else "does not exist"
+        raise YadeNotFound(f"{source}: {what}; {fix}")
+    try:
+        with open(launcher, "rb") as fh:
+            text = fh.read(1_000_000).decode("utf-8", errors="replace")
+    except OSError as exc:
+        raise YadeNotFound(f"{source}: cannot read ({exc.strerror}); {fix}") from None
     shebang = text.splitlines()[0] if text else ""
     interp = shebang[2:].strip().split()[0] if shebang.startswith("#!") else ""
     m = re.search(r"sys\.path\.insert\(\s*\d+\s*,\s*'([^']+/py)'\s*\)", text)
     if not interp or not os.access(interp, os.X_OK) or m is None:
-        raise YadeNotFound(f"{launcher} is not a YADE launcher this harness understands; {INSTALL_HINT}")
+        raise YadeNotFound(f"{source} is not a YADE launcher this harness understands; {fix}")
     pkg = m.group(1)
     cfg = Path(pkg) / "yade" / "config.py"
     if not cfg.exists():
