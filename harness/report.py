@@ -72,6 +72,7 @@ class CaseFiles:
     bench: Optional[dict] = None                          # {"rows", "source", "note"}
     trajectories: dict = field(default_factory=dict)      # engine -> Path
     problems: list = field(default_factory=list)
+    failed_attempts: dict = field(default_factory=dict)   # engine -> one line (last_attempt.json)
 
     @property
     def engines(self) -> list[str]:
@@ -168,7 +169,12 @@ def read_case(out_dir: Path, case: str) -> CaseFiles:
     d = out_dir / case
     cf = CaseFiles(name=case, dir=d)
     cf.comparison = _read_json(d / "comparison.json", cf.problems)
+    from harness.run_state import attempt_failed
+
     for sub in sorted(p for p in d.iterdir() if p.is_dir()) if d.is_dir() else []:
+        failed = attempt_failed(sub)
+        if failed:
+            cf.failed_attempts[sub.name] = failed
         s = _read_json(sub / "summary.json", cf.problems)
         if isinstance(s, dict):
             cf.summaries[str(s.get("engine") or sub.name)] = s
@@ -1020,6 +1026,9 @@ def render_case_report(cf: CaseFiles, index_href: str = "../index.html") -> tupl
         "legend": legend, "bench": bench_block(cf.bench), "runs": runs_table(cf),
         "analysis": analysis_table(cf), "notes": notes,
         "problems": cf.problems + ([findings_problem] if findings_problem else []),
+        "failed_attempts": [f"{_label(e)} ({e}/last_attempt.json): {msg}; the {_label(e)} numbers "
+                            f"and checks shown are from an earlier run, not from the last attempt"
+                            for e, msg in cf.failed_attempts.items()],
         "prov": {"generated": _now(), "case": prov_case, "case_text": text,
                  "case_text_reason": source, "software": software_provenance()},
     }
@@ -1069,6 +1078,7 @@ def write_reports(out_dir: Union[str, Path]) -> Path:
                       "tier": meta["tier"], "engines": meta["engines"],
                       "overall": overall_status(cf.comparison), "counts": counts,
                       "description": meta["description"],
+                      "failed_attempts": sorted(cf.failed_attempts),
                       "n_figures": f"{sum(1 for f in figs if f.src)} of {len(figs)}"})
     bench = read_bench(out_dir / "bench.json")
     ctx = {"css": _css(), "cases": cases, "totals": totals, "out_dir": str(out_dir),
