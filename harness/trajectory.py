@@ -53,6 +53,7 @@ from typing import Any, Iterator, Optional, Union
 import h5py
 import numpy as np
 
+from harness import faults
 from harness.atomic import partial_path
 
 FORMAT = "granulence.trajectory"
@@ -324,9 +325,11 @@ class TrajectoryWriter:
             targets += [(discs["box/edges"], "box"), (obs["strain"], "strain"),
                         (obs["velocity_gradient"], "velocity_gradient"), (obs["stress"], "stress"),
                         (obs["phase"], "phase")]
-            for g, key in targets:
+            for k, (g, key) in enumerate(targets):
                 _append_rows(g["step"], steps)
                 _append_rows(g["time"], times)
+                if k == 1:
+                    faults.point("frame_write")  # halfway through a block (tests)
                 _append_rows(g["value"], np.array([fr[key] for fr in frames]))
         cframes, self._contact_frames = self._contact_frames, []
         if cframes:
@@ -356,6 +359,7 @@ class TrajectoryWriter:
         self.f.flush()
         _fsync_h5(self.f)
         self.f.close()
+        faults.point("publish")  # closed, not yet renamed (tests)
         os.replace(self.tmp, self.path)
         _fsync_dir(self.path.parent)
         return self.path

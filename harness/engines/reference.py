@@ -22,6 +22,7 @@ import time
 from pathlib import Path
 from typing import Optional
 
+from harness import faults
 from harness.atomic import partial_path
 from harness.caseio import LoadedCase
 from harness.engines import EngineError, RunInfo
@@ -97,6 +98,7 @@ def save_checkpoint(sim, run_dir: Path, extra: dict) -> None:
         os.fsync(fh.fileno())
     if ckpt.exists():
         os.replace(ckpt, prev)
+    faults.point("checkpoint_write")  # between the two renames (tests)
     os.replace(new, ckpt)
     _fsync_dir(run_dir)
 
@@ -129,6 +131,7 @@ def _resume_point(run_dir: Path, traj: Path, loaded: LoadedCase, writer_args: di
             raise EngineError(f"{path}: checkpoint of another version of case {loaded.case.name}; "
                               "run without --resume")
         loaded_ckpts.append((int(extra["frames_written"]), path, sim, extra))
+    found = None
     for frames, path, sim, extra in sorted(loaded_ckpts, key=lambda t: -t[0]):
         try:
             writer = TrajectoryWriter(traj, resume_after_step=sim.step, resume_frames=frames,
@@ -136,10 +139,12 @@ def _resume_point(run_dir: Path, traj: Path, loaded: LoadedCase, writer_args: di
         except TrajectoryFormatError as exc:
             reasons.append(f"{path.name}: {exc}")
             continue
-        return sim, frames, writer
+        found = (sim, frames, writer)
+        reasons.append(f"using {path.name} (step {sim.step}, {frames} frames)")
+        break
     for r in reasons:
         print(f"resume: {r}", file=log, flush=True)
-    return None
+    return found
 
 
 def _published(traj: Path, loaded: LoadedCase, n_frames: int) -> Optional[Trajectory]:
@@ -260,6 +265,7 @@ def run_reference(loaded: LoadedCase, plan: RunPlan, initial_state: Path, run_di
     writer.set_attr("n_flips", sim.n_flips)
     writer.set_attr("loop_time_s", sim.wall_loop_s)
     writer.close()
+    faults.point("after_publish")  # published, checkpoints not yet removed (tests)
     for stale in _checkpoint_files(run_dir):
         stale.unlink(missing_ok=True)
     wall = time.perf_counter() - t_start
