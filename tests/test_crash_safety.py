@@ -270,3 +270,101 @@ def test_bad_harness_yade_is_one_line(value, kind, tmp_path, monkeypatch):
         find_yade.cache_clear()
     msg = str(exc.value)
     assert "\n" not in msg and f"HARNESS_YADE={value}" in msg and kind in msg and "unset it" in msg
+
+
+# ------------------------------------------------------------------------------- the real YADE
+YADE_CASE = CASE.replace("engines: [reference]", "engines: [reference, yade]")
+
+
+def _yade_pids(marker: str) -> list[int]:
+    """Live (not zombie) processes whose command line names ``marker`` (the run's plan.json)."""
+    pids = []
+    for proc in Path("/proc").iterdir():
+        if not proc.name.isdigit():
+            continue
+        try:
+            cmd = (proc / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+            state = (proc / "stat").read_text().rsplit(")", 1)[1].split()[0]
+        except OSError:
+            continue
+        if marker in cmd and "launch.py" in cmd and state != "Z":
+            pids.append(int(proc.name))
+    return pids
+
+
+@pytest.fixture(scope="module")
+def yade_base(tmp_path_factory, whole):
+    base, _, _ = whole
+    out = tmp_path_factory.mktemp("yade")
+    shutil.copytree(base / "whole" / "_initial_states", out / "_initial_states")
+    return out
+
+
+@pytest.mark.yade
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM, signal.SIGINT])
+def test_yade_dies_with_the_harness(sig, yade_base):
+    out = yade_base / f"kill_{sig.name}"
+    shutil.copytree(yade_base / "_initial_states", out / "_initial_states")
+    case_file = out / "resume_small.yaml"
+    case_file.write_text(YADE_CASE.replace("strain: 0.04", "strain: 3.0"))  # ~100k steps in YADE
+    rdir = out / "resume_small" / "yade"
+    proc = subprocess.Popen([sys.executable, "-m", "harness", "run", str(case_file), "--engine", "yade",
+                             "--out", str(out)], cwd=ROOT, env=ENV, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    t0 = time.monotonic()
+    marker = str((rdir / "plan.json").resolve())
+    while time.monotonic() - t0 < 120:
+        if (rdir / "frames" / "frame_000002.npz").exists() and _yade_pids(marker):
+            break
+        assert proc.poll() is None, proc.communicate()
+        time.sleep(0.05)
+    yade = _yade_pids(marker)
+    assert len(yade) == 1, yade
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    t1 = time.monotonic()
+    while _yade_pids(marker) and time.monotonic() - t1 < 10:
+        time.sleep(0.05)
+    assert _yade_pids(marker) == [], f"YADE (pid {yade[0]}) outlived the harness ({sig.name})"
+    n_frames = len(list((rdir / "frames").glob("frame_*.npz"))) if (rdir / "frames").exists() else 0
+    time.sleep(0.5)
+    n_later = len(list((rdir / "frames").glob("frame_*.npz"))) if (rdir / "frames").exists() else 0
+    assert n_later == n_frames  # nothing writes frames any more
+    if sig == signal.SIGKILL:
+        assert proc.returncode == -signal.SIGKILL
+    else:
+        assert proc.returncode == {signal.SIGTERM: 143, signal.SIGINT: 130}[sig], err
+        assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+        rec = json.loads((rdir / "last_attempt.json").read_text())
+        assert rec["status"] == "failed"
+        assert not (rdir / "frames").exists()  # cleaned up by the harness on its way out
+
+
+@pytest.mark.yade
+def test_failed_yade_rerun_over_a_good_run_is_marked(yade_base):
+    out = yade_base / "stale"
+    shutil.copytree(yade_base / "_initial_states", out / "_initial_states")
+    case_file = out / "resume_small.yaml"
+    case_file.write_text(YADE_CASE)
+    args = ["run", str(case_file), "--engine", "yade", "--out", str(out)]
+    good = _harness(*args)
+    assert good.returncode == 0, good.stderr
+    rdir = out / "resume_small" / "yade"
+    assert json.loads((rdir / "last_attempt.json").read_text())["status"] == "ok"
+    rep = _harness("report", str(out))
+    assert rep.returncode == 0 and "Last attempt failed" not in (out / "resume_small" / "report.html").read_text()
+    bad = _harness(*args, "--timeout", "0.2")
+    assert bad.returncode == 2 and "timeout" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1
+    assert (rdir / "summary.json").exists()  # the old numbers are still there ...
+    rec = json.loads((rdir / "last_attempt.json").read_text())
+    assert rec["status"] == "failed" and "timeout" in rec["error"]
+    rep = _harness("report", str(out))
+    assert rep.returncode == 0, rep.stderr
+    page = (out / "resume_small" / "report.html").read_text()
+    assert "Last attempt failed" in page and "numbers and checks shown are from an earlier run" in page
+    assert "last attempt failed: yade" in (out / "index.html").read_text()
+    # ... and compare does not reuse them
+    from harness.caseio import load_case
+    from harness.compare import cached_summary
+
+    assert cached_summary(load_case(case_file), "yade", out) is None
