@@ -151,10 +151,12 @@ def _die_with_parent(parent_pid: int):
     If the harness died between fork and prctl, the child ends itself."""
     import ctypes
 
-    libc = ctypes.CDLL(None, use_errno=True)
+    # resolved here, in the parent: between fork and exec the child only makes two system calls
+    prctl = ctypes.CDLL(None, use_errno=True).prctl
+    sigkill = int(signal.SIGKILL)
 
     def preexec() -> None:
-        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+        prctl(_PR_SET_PDEATHSIG, sigkill, 0, 0, 0)
         if os.getppid() != parent_pid:
             os._exit(137)
 
