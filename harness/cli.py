@@ -242,6 +242,15 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     except Terminated:
         print("harness: stopped (SIGTERM)", file=sys.stderr)
         return EXIT_SIGTERM
+    except OSError as exc:
+        import errno
+
+        if exc.errno in (errno.EACCES, errno.EPERM, errno.ENOSPC, errno.EROFS, errno.EDQUOT):
+            # the machine, not the harness: a full disk or a folder that cannot be written
+            print(f"harness {args.command}: {exc.filename or '?'}: {exc.strerror}; free some space "
+                  "or choose another --out", file=sys.stderr)
+            return EXIT_BAD
+        return _internal_error(args, exc)
     except Exception as exc:
         return _internal_error(args, exc)
     finally:

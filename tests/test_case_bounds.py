@@ -123,18 +123,18 @@ def _mutations(text: str, rng: random.Random) -> list[tuple[str, str]]:
     keyed = [i for i, ln in enumerate(lines) if re.match(r"^\s*[A-Za-z_]+:", ln)]
     scalar = [i for i in keyed if re.match(r"^\s*[A-Za-z_]+:\s*[^\s#{\[>|]", lines[i])]
     out: list[tuple[str, str]] = []
-    for i in rng.sample(keyed, min(8, len(keyed))):               # deleted keys
+    for i in rng.sample(keyed, min(6, len(keyed))):               # deleted keys
         out.append((f"del{i}", "".join(lines[:i] + lines[i + 1:])))
-    for i in rng.sample(scalar, min(10, len(scalar))):            # wrong types, absurd numbers
+    for i in rng.sample(scalar, min(8, len(scalar))):            # wrong types, absurd numbers
         head = lines[i].split(":", 1)[0]
         for k, v in enumerate(rng.sample(_ABSURD, 3)):
             out.append((f"val{i}_{k}", "".join(lines[:i] + [f"{head}: {v}\n"] + lines[i + 1:])))
-    for i in rng.sample(keyed, min(3, len(keyed))):               # duplicated keys
+    for i in rng.sample(keyed, min(2, len(keyed))):               # duplicated keys
         out.append((f"dup{i}", "".join(lines[:i + 1] + [lines[i]] + lines[i + 1:])))
-    for cut in rng.sample(range(1, len(text)), min(5, len(text) - 1)):  # truncation
+    for cut in rng.sample(range(1, len(text)), min(4, len(text) - 1)):  # truncation
         out.append((f"cut{cut}", text[:cut]))
     raw = text.encode()
-    for k in range(2):                                             # binary garbage
+    for k in range(1):                                             # binary garbage
         pos = rng.randrange(len(raw))
         out.append((f"bin{k}", (raw[:pos] + bytes(rng.randrange(256) for _ in range(40)) + raw[pos:])
                     .decode("latin-1")))

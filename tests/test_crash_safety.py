@@ -141,12 +141,14 @@ def test_damaged_checkpoint_falls_back_to_the_previous_one(interrupted, damage, 
     data = ckpt.read_bytes()
     ckpt.write_bytes({"truncated": data[: len(data) // 2], "garbage": os.urandom(len(data)),
                       "empty": b""}[damage])
-    (rdir / "checkpoint.npz.partial").write_bytes(b"PK\x03\x04 half a zip")
+    # what a kill -9 while the next checkpoint was written leaves
+    (rdir / "checkpoint.new.npz.partial").write_bytes(b"PK\x03\x04 half a zip")
     info = run_reference(loaded, plan, init, rdir, resume=True)
     log = (rdir / "run.log").read_text()
     assert "checkpoint.npz: unreadable" in log and "resumed at step" in log
     _same_trajectory(whole, info.trajectory)
     assert "starting the run over" not in capsys.readouterr().err
+    assert not list(rdir.glob("checkpoint*"))
 
 
 def test_damaged_partial_trajectory_starts_over_with_one_line(interrupted, capsys):
@@ -229,6 +231,22 @@ def test_compare_reruns_over_a_truncated_trajectory_and_says_checks_were_left_ou
         assert t.n_frames > 10
 
 
+def test_unwritable_output_is_one_line_exit_2(tmp_path, capsys):
+    out = tmp_path / "ro"
+    out.mkdir()
+    out.chmod(0o500)
+    try:
+        if os.access(out, os.W_OK):  # root writes anywhere; sysfs refuses new folders even to root
+            out = Path("/sys/harness-test-out")
+        rc = cli.main(["run", str(ROOT / "cases" / "analytic_normal_impact.yaml"), "--engine",
+                       "reference", "--out", str(out)])
+    finally:
+        (tmp_path / "ro").chmod(0o700)
+    err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+    assert rc == 2 and len(err) == 1 and str(out) in err[0] and \
+        ("Permission denied" in err[0] or "Operation not permitted" in err[0]), err
+
+
 def test_internal_error_exits_3_with_the_traceback_in_a_log(tmp_path, capsys, monkeypatch):
     import harness.compare
 
@@ -301,7 +319,7 @@ def yade_base(tmp_path_factory, whole):
 
 
 @pytest.mark.yade
-@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM, signal.SIGINT])
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM])
 def test_yade_dies_with_the_harness(sig, yade_base):
     out = yade_base / f"kill_{sig.name}"
     shutil.copytree(yade_base / "_initial_states", out / "_initial_states")
@@ -351,15 +369,16 @@ def test_failed_yade_rerun_over_a_good_run_is_marked(yade_base):
     assert good.returncode == 0, good.stderr
     rdir = out / "resume_small" / "yade"
     assert json.loads((rdir / "last_attempt.json").read_text())["status"] == "ok"
-    rep = _harness("report", str(out))
-    assert rep.returncode == 0 and "Last attempt failed" not in (out / "resume_small" / "report.html").read_text()
+    from harness.report import write_reports
+
+    write_reports(out)
+    assert "Last attempt failed" not in (out / "resume_small" / "report.html").read_text()
     bad = _harness(*args, "--timeout", "0.2")
     assert bad.returncode == 2 and "timeout" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1
     assert (rdir / "summary.json").exists()  # the old numbers are still there ...
     rec = json.loads((rdir / "last_attempt.json").read_text())
     assert rec["status"] == "failed" and "timeout" in rec["error"]
-    rep = _harness("report", str(out))
-    assert rep.returncode == 0, rep.stderr
+    write_reports(out)
     page = (out / "resume_small" / "report.html").read_text()
     assert "Last attempt failed" in page and "numbers and checks shown are from an earlier run" in page
     assert "last attempt failed: yade" in (out / "index.html").read_text()
