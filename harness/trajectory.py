@@ -206,6 +206,11 @@ class TrajectoryWriter:
             if frames is not None and kept != frames:
                 raise TrajectoryFormatError(f"{self.tmp}: {kept} frames up to step {last_step}, "
                                             f"the checkpoint recorded {frames}")
+            steps = self.f["particles/discs/position/step"][...]
+            for group in self._time_groups():  # the repeated step axes must agree
+                if not np.array_equal(group["step"][...], steps) or group["value"].shape[0] != kept:
+                    raise TrajectoryFormatError(f"{self.tmp}: {group.name} disagrees with the "
+                                                "frames of particles/discs/position")
             self._rehash()
             if digests is not None and digests != self.digests():
                 raise TrajectoryFormatError(f"{self.tmp}: the frames kept differ from those the "

@@ -155,8 +155,11 @@ def test_malformed_corpus_gives_no_traceback(tmp_path):
     assert len(files) >= 300
     t0 = time.perf_counter()
     n_ok = n_bad = 0
+    slowest = 0.0
     for f in files:
+        t1 = time.perf_counter()
         rc, out, err = _validate(f)
+        slowest = max(slowest, time.perf_counter() - t1)
         assert "Traceback" not in out + err and rc in (0, 2), (f.name, rc, out, err)
         lines = [ln for ln in out.splitlines() if ln.strip()]
         if rc == 0:
@@ -169,5 +172,7 @@ def test_malformed_corpus_gives_no_traceback(tmp_path):
                 m = LINE.match(ln)
                 assert m and m["file"] == str(f), (f.name, ln)
     elapsed = time.perf_counter() - t0
-    print(f"{len(files)} files: {n_ok} valid, {n_bad} refused in {elapsed:.1f} s")
-    assert n_bad > 0.8 * len(files) and elapsed < 20
+    print(f"{len(files)} files: {n_ok} valid, {n_bad} refused in {elapsed:.1f} s "
+          f"(slowest {slowest:.2f} s)")
+    # about 6 s on an idle 2-core machine; the bounds leave room for a loaded one, and catch a hang
+    assert n_bad > 0.8 * len(files) and slowest < 3.0 and elapsed < 60
