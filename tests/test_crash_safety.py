@@ -77,15 +77,28 @@ def test_resume_after_kill_9_at_every_moment_is_bitwise_identical(whole):
     out = _fresh_out(base, "killed")
     rdir = out / "resume_small" / "reference"
     args = ["run", str(case_file), "--engine", "reference", "--out", str(out)]
-    # 1. a kill -9 from outside, once a checkpoint exists
-    proc = subprocess.Popen([sys.executable, "-m", "harness", *args], cwd=ROOT, env=ENV,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    t0 = time.monotonic()
-    while not (rdir / "checkpoint.npz").exists() and proc.poll() is None and time.monotonic() - t0 < 120:
-        time.sleep(0.01)
-    proc.send_signal(signal.SIGKILL)
-    assert proc.wait() == -signal.SIGKILL
-    assert not (rdir / "trajectory.h5").exists()
+    # 1. SIGTERM (what `timeout` sends), then a kill -9, from outside, once a checkpoint exists
+    for sig, extra in ((signal.SIGTERM, []), (signal.SIGKILL, ["--resume"])):
+        proc = subprocess.Popen([sys.executable, "-m", "harness", *args, *extra], cwd=ROOT, env=ENV,
+                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        t0 = time.monotonic()
+
+        def started() -> bool:  # a checkpoint of this attempt is on disk (the loop is running)
+            if sig == signal.SIGTERM:
+                return (rdir / "checkpoint.npz").exists()
+            log = rdir / "run.log"
+            return log.exists() and "resumed at step" in log.read_text()
+
+        while not started() and proc.poll() is None and time.monotonic() - t0 < 120:
+            time.sleep(0.005)
+        proc.send_signal(sig)
+        _, err = proc.communicate(timeout=60)
+        if sig == signal.SIGTERM:
+            assert proc.returncode == 143 and err.strip() == "harness: stopped (SIGTERM)", err
+            assert json.loads((rdir / "last_attempt.json").read_text())["status"] == "failed"
+        else:
+            assert proc.returncode == -signal.SIGKILL
+        assert not (rdir / "trajectory.h5").exists()
     # 2.-5. resumes, each killed at a precise point of a write (a real SIGKILL sent by the
     # process to itself), the last one let run to the end
     for fault in ("frame_write:4", "checkpoint_write:3", "publish:1", "after_publish:1", None):
