@@ -539,11 +539,6 @@ def cross_field_problems(case: Case) -> list[tuple[tuple, str]]:
             and a.diffusion_tau_min >= a.diffusion_tau_max):
         out.append((("analysis", "diffusion_tau_min"),
                     f"must be < diffusion_tau_max = {a.diffusion_tau_max:g} (found {a.diffusion_tau_min:g})"))
-    if not out:
-        # windows the run's data cannot support (needs a valid protocol: only when nothing else failed)
-        from harness.run_plan import analysis_window_problems
-
-        out += analysis_window_problems(case)
     if len(set(case.engines)) != len(case.engines):
         out.append((("engines",), "an engine is listed twice"))
     if case.checks.engines and len(set(case.engines)) < 2:

@@ -20,6 +20,7 @@ from pydantic import BaseModel, ValidationError
 
 from harness.case import Case, cross_field_problems
 from harness.case_bounds import derived_problems
+from harness.run_plan import analysis_window_problems
 
 MAX_CASE_BYTES = 1_000_000
 MAX_DEPTH = 20
@@ -366,6 +367,8 @@ def parse_case(text: str, fname: str = "<case>") -> LoadedCase:
         cross = cross_field_problems(case)
         # derived quantities (dt, steps, frames, memory) only mean something for a coherent case
         cross = cross or derived_problems(case)
+        # windows the run's data cannot support: needs a coherent protocol with sane sizes
+        cross = cross or analysis_window_problems(case)
     except ArithmeticError as exc:  # a value so extreme that the checks' own arithmetic fails
         cross = [((), f"values too extreme to check ({type(exc).__name__}: {exc}); keep every "
                       "number within a few decades of the shipped cases")]
