@@ -35,7 +35,7 @@ from harness.observables.diffusion import PairDispersion, SingleParticleDispersi
 from harness.observables.frames import SteadyState, mean_diameter, unflip_cells
 from harness.observables.nonaffine import (NonAffineDisplacement, affine_maps, frame_increments,
                                            reconstruction_error)
-from harness.observables.spectrum import VelocitySpectrum, grid_field, line_spectra
+from harness.observables.spectrum import VelocitySpectrum, fourier_window
 from harness.observables.structure import PackingStructure, StressRatio, remove_rattlers
 from harness.observables.tracers import TracerVelocities
 
@@ -43,5 +43,5 @@ __all__ = [
     "NotComputedError", "SteadyState", "PackingStructure", "StressRatio", "NonAffineDisplacement",
     "TracerVelocities", "VelocitySpectrum", "PairDispersion", "SingleParticleDispersion",
     "reconstruction_error", "unflip_cells", "mean_diameter", "affine_maps", "frame_increments",
-    "grid_field", "line_spectra", "remove_rattlers",
+    "fourier_window", "remove_rattlers",
 ]

@@ -1,43 +1,82 @@
-"""Spatial power spectrum ``E(k)`` of the one-step fluctuating velocity field (paper Fig. 4).
+"""Spatial power spectrum ``E(k)`` of the fluctuating velocity field (paper Fig. 4).
 
-Per analysed frame:
+The paper: "the Fourier transform was performed over the fluctuating velocity field defined on a
+fine grid by interpolating the velocities from particle centers"; 1D cross sections along the
+flow (and perpendicular to it), x and y components averaged, ``E ~ k^-beta`` "from the smallest
+wavenumber k = D/L up to a cut-off around k = 0.5", beta = 1.24, "quite similar ... at different
+times".
 
-1. The fluctuating velocity of each disc: ``fluctuating_velocity`` when stored, else
-   ``v - L x`` from the frame (absolute half-step velocity, unwrapped centre, ``L`` in force), in
-   units of ``gdot D`` (``gdot = L_01`` of the frame).
-2. A grid in fractional coordinates ``s = H^{-1} x mod 1`` of the frame's cell, ``n0 x n1``
-   nodes with ``n0 = round(|h0| / g)`` and ``n1 = round(cell height / g)`` (``g`` =
-   ``spectrum_grid`` D; even; fixed at the first frame), so that it respects the sheared
-   periodicity: rows are ``g`` apart in y, nodes ``g`` apart along the flow and at most
-   ``1.12 g`` along ``h1`` (the engines keep ``|H01/H00| <= 1/2``). Each node takes the velocity of the disc
-   that covers it, or, in a void, of the disc nearest in power distance ``|x - x_i|^2 - r_i^2``
-   (the Laguerre cell it lies in; periodic images included).
-3. 1D sections along the flow (lines of constant ``s1``, i.e. of constant y, length ``|h0|``)
-   and across it (along the second cell vector ``h1``, length ``|h1|``); per line the one-sided
-   spectrum ``E(k_m) = 2 |u_m|^2 l / n^2`` for ``0 < m < n/2`` with ``k_m = m D/l`` (so
-   ``sum E dk`` is the variance; ``E`` in ``(gdot D)^2 D``). Lines and frames are averaged by
-   mode number (the physical ``k`` of a mode changes a little with the tilt of ``h1``; averaging a
-   power law over that keeps its exponent), for each component.
+Estimator: a direct Fourier sum over the disc centres, no grid
+----------------------------------------------------------------
+Any grid interpolation filters the field with its own kernel: the nearest-disc (Laguerre cell)
+field used before gave beta = 0.24 on spatially uncorrelated disc velocities (a white field),
+from the roll-off of the cell form factor. Here the Fourier coefficients of the field are summed
+over the discs themselves, on the reciprocal lattice of the frame's cell ``H = [h0 h1]``::
 
-The exponent ``beta`` of ``E ~ k^-beta``: least squares of ``log E`` on ``log k`` after
-averaging both logs in bins of 1/``bins_per_decade`` decade (each low-k mode is its own bin), on
-``[k_min, k_max]`` (``k_min`` default ``D/l``: the longest wavelength). Headline: the along-flow
-spectrum averaged over x and y (the paper's Fig. 4); the across-flow and per-component exponents
-are reported too. Error: block jackknife over frames in strain.
+    c(n0, n1) = (1/N) sum_i (u_i - <u>) exp(-2 pi i (n0 s0_i + n1 s1_i)),   s = H^-1 x,
 
-Frames: every steady-state frame, thinned evenly to at most ``max_frames``.
-Resolution: the field only exists at the discs (~1 per D^2), so ``k = 0.5`` (wavelength 2 D) is
-close to its Nyquist limit; the nearest-disc field is exact for velocities sampled at the nodes,
-but smooths and aliases a continuous field at the largest ``k`` (measured in
-``tests/test_observables.py``).
+with ``x`` the *unwrapped* centre: ``exp(2 pi i n.s)`` is periodic under every lattice
+translation, so the Lees-Edwards-like image shift of the sheared cell (the image above a disc is
+shifted by ``h1``, not by ``(0, c)``) is built in and unwrapping needs no care. The physical wave
+vector of ``(n0, n1)`` is ``k = H^-T n``: ``k_x = n0 / l0`` and
+``k_y = (n1 - n0 b / l0) / c`` (``l0 = H00``, ``b = H01``, ``c = H11``, all in D; ``k`` in 1/D).
+
+* Along the flow (lines of constant y, Cartesian x; period ``l0`` exactly):
+  ``E_along(k_x = n0/l0) = 2 l0 sum_j |c(n0, r + j)|^2``, ``|j| <= My``, ``r = round(n0 b/l0)``:
+  the mean 1D spectrum of all such lines after a low-pass ``|k_y| <= My/c`` (about ``k_max``)
+  across them; the window is centred on ``k_y = 0`` for every ``n0`` (within ``1/(2c)``).
+* Across the flow (Cartesian y, *not* along ``h1``): a y line is not periodic over ``c`` in a
+  sheared cell (its continuation is the line shifted by ``b``), so its spectrum is taken from the
+  same 2D coefficients: the power of mode ``(n0, n1)`` sits at ``|k_y| = |n1 - n0 b/l0| / c``,
+  summed over ``|n0| <= Mx`` (the low-pass along x) and shared linearly between the two nearest
+  bins ``m/c`` (which keeps the total power and a flat spectrum flat). This is the spectrum of
+  infinitely long Cartesian-y lines, binned at ``1/c``; at zero tilt it is the usual periodic one.
+* ``Mx = floor(k_max l0)``, ``My = floor(k_max c)`` (first frame): the 2D window of modes ``R``.
+
+Bias, measured and removed (``benchmarks/bench_observables.py`` prints it):
+* Uncorrelated disc velocities: every ``|c|^2`` has the expectation ``var(u)/N``, so both line
+  spectra are flat for any disc positions: beta = 0 without any correction (the grid's 0.24 is
+  gone).
+* A smooth field ``u(x)`` sampled at the discs: ``<|c(G)|^2> = sum_q P(q) S(G - q)``, ``P`` the
+  field's spectrum and ``S(p) = |(1/N) sum_i exp(-i p x_i)|^2`` the structure factor of the disc
+  centres (``S(0) = 1``). The ``q != G`` terms add a floor ``~ var_s S(G)`` that rises with
+  ``k`` (``S`` of a dense packing grows towards its peak at ``k ~ 1/D``) and flattens the
+  spectrum: beta = 1.24 was measured as 1.00 on a jittered hexagonal packing and 0.62 on Poisson
+  points. The floor is subtracted mode by mode, ``P_c(G) = |c(G)|^2 - var_s S_frame(G)``, with
+  ``S_frame`` of the same frame (one more Fourier sum, of ``u = 1``) and the smooth variance
+  ``var_s`` from two identities of the model ``u = smooth + white``: the variance
+  ``V = var_s + var_w`` and the in-window power ``T = sum_R |c|^2 = var_s (1 + sbar) + var_w m``
+  (``sbar = sum_R S``, ``m = |R| / N``) give ``var_s = (T - m V) / (1 + sbar - m)``. Uncorrelated
+  velocities give ``var_s = 0`` (nothing subtracted), a field band-limited to ``R`` gives its
+  variance.
+* Not removable: power beyond ``R`` (wavelengths below ~2 D, shorter than the disc spacing) folds
+  into a flat floor that no estimator can tell from uncorrelated disc noise with ~1 disc per D^2
+  (the Nyquist limit of the discs); it is counted as such and lowers beta of a field whose power
+  law goes on past ``k = 0.5`` (measured in the benchmark).
+The estimator assumes ``u`` independent of the local disc density.
+
+Velocity fields analysed
+------------------------
+* ``step``: the one-step fluctuating velocities of the frames (``fluctuating_velocity`` when
+  stored, else ``v - L x``), in ``gdot D``: the paper's Fig. 4.
+* ``tau = ...`` (``taus``, strain): tracer-window velocities ``(s(t+tau) - s(t)) / tau`` from the
+  non-affine displacement ``s`` (:class:`NonAffineDisplacement`), at the discs' positions at
+  ``t``; needs a window of at least one frame interval, else "not computed: ...".
+
+Fit: least squares of ``log E`` on ``log k`` after averaging both logs in bins of
+1/``bins_per_decade`` decade on ``[k_min, k_max]``, ``k_min`` = ``D/l`` (the paper's range,
+with the single lowest mode) and, as a variant, the second mode (without it). Headline
+``beta``: one-step field, along the flow, x and y spectra averaged, ``[D/L, k_max]``: the
+paper's definition. Error: block jackknife over frames (time origins) in strain; the floor
+correction is computed from the pooled block sums, inside the jackknife.
+Cost: one ``(Mx+1) x N x (2My+5)`` complex product per frame and field (~15 ms at N = 4000).
 """
 from __future__ import annotations
 
 import math
-from typing import Any, Optional
+from typing import Any, Optional, Sequence
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from harness.observables._base import Analysis, result
 from harness.observables.frames import mean_diameter, resolve_steady
@@ -45,67 +84,79 @@ from harness.stats import Estimate, block_edges, estimate_from_jackknife, jackkn
 from harness.trajectory import Trajectory
 
 MIN_FIT_BINS = 3
+NAMES = ("along_x", "along_y", "along", "across_x", "across_y", "across")
 
 
-def _even(x: float) -> int:
-    return max(8, 2 * int(round(x / 2.0)))
+def fourier_window(s: np.ndarray, u: np.ndarray, mx: int, jy: int, tilt: float) -> np.ndarray:
+    """``c[n0, j, C] = (1/N) sum_i u_iC exp(-2 pi i (n0 s0 + (r(n0) + j) s1))``.
 
-
-def grid_field(x: np.ndarray, radius: np.ndarray, u: np.ndarray, cell: np.ndarray, n0: int,
-               n1: int, neighbours: int = 12) -> np.ndarray:
-    """Nearest-disc (power distance) field on the ``n0 x n1`` fractional grid: ``[n0,n1,C]``.
-
-    ``x``, ``radius`` and ``cell`` in the same length unit; ``u`` [N,C].
+    ``s`` [N,2] fractional coordinates (any integer offsets), ``u`` [N,C] (mean already
+    removed), ``n0 = 0..mx``, ``j = -jy..jy``, ``r(n0) = round(n0 tilt)`` (``tilt = b/l0``).
+    Returns complex [mx+1, 2 jy+1, C].
     """
-    hi = np.linalg.inv(cell)
-    s = np.mod(x @ hi.T, 1.0)
-    area = abs(float(np.linalg.det(cell)))
-    l0, l1 = np.linalg.norm(cell[:, 0]), np.linalg.norm(cell[:, 1])
-    reach = 4.0 * float(np.max(radius)) + 2.0 * max(l0 / n0, l1 / n1)
-    m0, m1 = reach * l1 / area, reach * l0 / area     # margins in fractional units
-    parts_s, parts_i = [], []
-    for a0 in (-1, 0, 1):
-        for a1 in (-1, 0, 1):
-            t = s + (a0, a1)
-            keep = (t[:, 0] > -m0) & (t[:, 0] < 1 + m0) & (t[:, 1] > -m1) & (t[:, 1] < 1 + m1)
-            parts_s.append(t[keep])
-            parts_i.append(np.flatnonzero(keep))
-    S = np.concatenate(parts_s)
-    idx = np.concatenate(parts_i)
-    tree = cKDTree(S @ cell.T)
-    g0, g1 = np.meshgrid(np.arange(n0) / n0, np.arange(n1) / n1, indexing="ij")
-    nodes = np.stack([g0.ravel(), g1.ravel()], axis=1) @ cell.T
-    k = int(min(neighbours, S.shape[0]))
-    d, j = tree.query(nodes, k=k)
-    if k == 1:
-        d, j = d[:, None], j[:, None]
-    owner = idx[j]
-    power = d * d - radius[owner] ** 2
-    best = owner[np.arange(owner.shape[0]), np.argmin(power, axis=1)]
-    return u[best].reshape(n0, n1, -1)
+    n0 = np.arange(mx + 1)
+    r = np.round(n0 * tilt)
+    th_a = 2.0 * np.pi * (np.outer(n0, s[:, 0]) + np.outer(r, s[:, 1]))      # [mx+1, N]
+    th_b = 2.0 * np.pi * np.outer(s[:, 1], np.arange(-jy, jy + 1))           # [N, 2jy+1]
+    n, nc, ma = s.shape[0], u.shape[1], mx + 1
+    # one real product for every component (complex BLAS products of this size are slow when
+    # threads are oversubscribed): rows [cos; sin] x component, columns [cos, sin]
+    ca, sa = np.cos(th_a), np.sin(th_a)
+    left = np.concatenate([np.concatenate([ca, sa]) * (u[:, k] / n) for k in range(nc)])
+    right = np.concatenate([np.cos(th_b), np.sin(th_b)], axis=1)
+    prod = (left @ right).reshape(nc, 2, ma, 2, -1)
+    # exp(-i a) exp(-i b) = (ca cb - sa sb) - i (ca sb + sa cb)
+    re = prod[:, 0, :, 0] - prod[:, 1, :, 1]
+    im = -(prod[:, 0, :, 1] + prod[:, 1, :, 0])
+    return np.moveaxis(re + 1j * im, 0, -1)
 
 
-def line_spectra(field: np.ndarray, l0: float, l1: float) -> tuple[np.ndarray, np.ndarray]:
-    """One-sided spectra along axis 0 and axis 1, averaged over lines: ``[M0,C]``, ``[M1,C]``."""
-    n0, n1 = field.shape[0], field.shape[1]
-    f0 = np.fft.rfft(field, axis=0)
-    e0 = 2.0 * l0 / n0 ** 2 * np.mean(np.abs(f0) ** 2, axis=1)
-    f1 = np.fft.rfft(field, axis=1)
-    e1 = 2.0 * l1 / n1 ** 2 * np.mean(np.abs(f1) ** 2, axis=0)
-    m0 = (n0 - 1) // 2
-    m1 = (n1 - 1) // 2
-    return e0[1:m0 + 1], e1[1:m1 + 1]
+def _frame_terms(s: np.ndarray, u: np.ndarray, tilt: float, mx: int, my: int) -> dict:
+    """Per-frame sums (see the module docstring): raw and structure-factor line spectra [m, C],
+    and T, mV, den = 1 + sbar - m for the floor correction. ``u`` [N,2]."""
+    jy = my + 2
+    u = u - u.mean(axis=0)
+    ones = np.ones((u.shape[0], 1))
+    c = fourier_window(s, np.concatenate([u, ones], axis=1), mx, jy, tilt)
+    p = np.abs(c) ** 2                                    # [mx+1, 2jy+1, 3]: ux, uy, S
+    j = np.arange(-jy, jy + 1)
+    mid = np.abs(j) <= my
+    # the window R, both signs of n0: rows n0 > 0 count twice, (0, 0) excluded
+    rw = np.where(np.arange(mx + 1) > 0, 2.0, 1.0)
+    inr = rw[:, None] * mid[None, :]
+    inr[0, jy] = 0.0
+    tot = np.einsum("ab,abc->c", inr, p)
+    n = u.shape[0]
+    m_frac = float(inr.sum()) / n
+    var = np.mean(u * u, axis=0)
+    along = 2.0 * p[:, mid, :].sum(axis=1)[1:]            # n0 = 1..mx
+    # across: |k_y| c = |j - phi(n0)|, linear share between the two nearest integer bins
+    phi = np.arange(mx + 1) * tilt - np.round(np.arange(mx + 1) * tilt)
+    q = np.abs(j[None, :] - phi[:, None])
+    lo = np.floor(q).astype(np.int64)
+    f = q - lo
+    across = np.zeros((my + 2, 3))
+    w = rw[:, None]
+    for shift, frac in ((0, 1.0 - f), (1, f)):
+        b = lo + shift
+        ok = b <= my + 1
+        wt = (w * frac)[ok]
+        for comp in range(3):
+            across[:, comp] += np.bincount(b[ok], wt * p[:, :, comp][ok], minlength=my + 2)[:my + 2]
+    return {"along": along, "across": across[1:my + 1],
+            "T": tot[:2], "mV": m_frac * var, "den": 1.0 + tot[2] - m_frac, "V": var}
 
 
 def binned_loglog_slope(k: np.ndarray, e: np.ndarray, k_min: float, k_max: float,
                         bins_per_decade: float) -> tuple[float, int]:
     """-slope of log E on log k over ``[k_min, k_max]``, logs averaged in log-k bins.
 
-    Returns (beta, number of bins); NaN with fewer than MIN_FIT_BINS bins.
+    Returns (beta, number of bins); NaN with fewer than MIN_FIT_BINS bins or any E <= 0 there
+    (a floor-corrected spectrum that is not positive has no exponent).
     """
-    sel = (k >= k_min * (1 - 1e-9)) & (k <= k_max * (1 + 1e-9)) & (e > 0)
-    if np.count_nonzero(sel) < MIN_FIT_BINS:
-        return float("nan"), int(np.count_nonzero(sel))
+    sel = (k >= k_min * (1 - 1e-9)) & (k <= k_max * (1 + 1e-9))
+    if np.count_nonzero(sel) < MIN_FIT_BINS or np.any(~(e[sel] > 0)):
+        return float("nan"), int(np.count_nonzero(sel & (e > 0)))
     lk, le = np.log10(k[sel]), np.log10(e[sel])
     b = np.floor((lk - lk[0]) * bins_per_decade + 1e-9).astype(np.int64)
     _, inv, cnt = np.unique(b, return_inverse=True, return_counts=True)
@@ -117,126 +168,217 @@ def binned_loglog_slope(k: np.ndarray, e: np.ndarray, k_min: float, k_max: float
     return float(-np.dot(x, me - me.mean()) / np.dot(x, x)), int(mk.size)
 
 
+class _FieldSet:
+    """Per-frame terms of one velocity field (one-step or one tracer window), then the fit."""
+
+    def __init__(self, label: str):
+        self.label = label
+        self.rows: list[dict] = []
+        self.strain: list[float] = []
+        self.l0: list[float] = []
+        self.c: list[float] = []
+        self.reason: Optional[str] = None
+
+    def add(self, x: np.ndarray, u: np.ndarray, cell: np.ndarray, strain: float, mx: int,
+            my: int) -> None:
+        s = x @ np.linalg.inv(cell).T
+        l0 = float(cell[0, 0])
+        self.rows.append(_frame_terms(s, u, float(cell[0, 1]) / l0, mx, my))
+        self.strain.append(strain)
+        self.l0.append(l0)
+        self.c.append(abs(float(np.linalg.det(cell))) / l0)
+
+    def finish(self, n_blocks: int, k_min: Optional[float], k_max: float, bpd: float) -> None:
+        nf = len(self.rows)
+        self.n_frames = nf
+        self.estimates: dict[str, dict[str, Estimate]] = {}
+        if nf == 0:
+            self.reason = self.reason or "no frame to analyse"
+            self.k0 = self.k1 = np.zeros(0)
+            self.E = {k: np.zeros(0) for k in NAMES}
+            return
+        l0, c = float(np.mean(self.l0)), float(np.mean(self.c))
+        ma, mc = self.rows[0]["along"].shape[0], self.rows[0]["across"].shape[0]
+        self.k0 = np.arange(1, ma + 1) / l0
+        self.k1 = np.arange(1, mc + 1) / c
+        flat = np.stack([np.concatenate([r["along"].ravel(), r["across"].ravel(), r["T"], r["mV"],
+                                         [r["den"], 1.0]]) for r in self.rows])
+        edges = block_edges(nf, n_blocks)
+        nb = edges.size - 1
+        sums = np.add.reduceat(flat, edges[:-1], axis=0)
+        na3, nc3 = 3 * ma, 3 * mc
+        k0, k1 = self.k0, self.k1
+        kmins = {"with_lowest_mode": (k_min if k_min is not None else k0[0],
+                                      k_min if k_min is not None else k1[0]),
+                 "without_lowest_mode": (k0[1] if k0.size > 1 else np.inf,
+                                         k1[1] if k1.size > 1 else np.inf)}
+
+        def spectra(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            n = t[-1]
+            a = t[:na3].reshape(ma, 3) / n
+            cc = t[na3:na3 + nc3].reshape(mc, 3) / n
+            T, mV, den = t[na3 + nc3:na3 + nc3 + 2], t[na3 + nc3 + 2:na3 + nc3 + 4], t[-2]
+            var_s = (T - mV) / den                        # smooth variance, x and y
+            ea = (a[:, :2] - var_s[None, :] * a[:, 2:3]) * l0
+            ec = (cc[:, :2] - var_s[None, :] * cc[:, 2:3]) * c
+            return ea, ec
+
+        def betas(t: np.ndarray) -> np.ndarray:
+            ea, ec = spectra(t)
+            out = []
+            for kmin0, kmin1 in kmins.values():
+                for spec, k, kmin in ((ea, k0, kmin0), (ec, k1, kmin1)):
+                    for col in (spec[:, 0], spec[:, 1], spec.mean(axis=1)):
+                        out.append(binned_loglog_slope(k, col, kmin, k_max, bpd)[0])
+            return np.array(out)
+
+        ea, ec = spectra(sums.sum(axis=0))
+        self.E = {"along_x": ea[:, 0], "along_y": ea[:, 1], "along": ea.mean(axis=1),
+                  "across_x": ec[:, 0], "across_y": ec[:, 1], "across": ec.mean(axis=1)}
+        tot = sums.sum(axis=0)
+        v = np.mean([r["V"] for r in self.rows], axis=0)
+        var_s = (tot[na3 + nc3:na3 + nc3 + 2] - tot[na3 + nc3 + 2:na3 + nc3 + 4]) / tot[-2]
+        # share of the variance the floor correction attributes to a smooth (correlated) field
+        self.smooth_fraction = var_s / np.where(v > 0, v, np.nan)
+        theta, se, _ = jackknife(sums, betas)
+        st = np.asarray(self.strain)
+        bstrain = float((st[-1] - st[0]) * nf / max(1, nf - 1) / nb) if nf > 1 else None
+        i = 0
+        for variant, (kmin0, kmin1) in kmins.items():
+            self.estimates[variant] = {}
+            for name in NAMES:
+                kmin = kmin0 if name.startswith("along") else kmin1
+                k = k0 if name.startswith("along") else k1
+                nbins = binned_loglog_slope(k, self.E[name], kmin, k_max, bpd)[1]
+                extra = {"k_min": float(kmin), "k_max": float(k_max), "n_bins": int(nbins),
+                         "field": self.label}
+                if not np.isfinite(theta[i]):
+                    self.estimates[variant][name] = Estimate.missing(
+                        f"not computed: fewer than {MIN_FIT_BINS} log-k bins, or a spectrum value "
+                        f"<= 0 after the floor correction, in [{kmin:.4g}, {k_max:.4g}] 1/D "
+                        f"({nf} frames; cell {l0:.3g} x {c:.3g} D)", **extra)
+                else:
+                    self.estimates[variant][name] = estimate_from_jackknife(
+                        theta[i], se[i], n_blocks=nb, n_samples=nf, block_strain=bstrain,
+                        extra=extra)
+                i += 1
+
+
+def _thin(idx: np.ndarray, n: int) -> np.ndarray:
+    if idx.size <= n:
+        return idx
+    return idx[np.unique(np.round(np.linspace(0, idx.size - 1, n)).astype(np.int64))]
+
+
 class VelocitySpectrum(Analysis):
     """``E(k)`` along and across the flow and the exponent ``beta`` (see the module docstring).
 
-    Parameters: ``grid`` (spacing in D), ``k_min`` (None: D/l), ``k_max``, ``max_frames``,
+    Parameters: ``k_min`` (None: D/l), ``k_max`` (1/D), ``taus`` (tracer windows [strain] also
+    analysed; needs ``nonaffine``), ``max_frames`` (time origins per field, evenly thinned),
     ``n_blocks``, ``bins_per_decade``, ``source`` ('auto': ``fluctuating_velocity`` when stored,
-    'frames': ``v - L x``), ``steady``.
-    Results: ``k_along`` [M0], ``k_across`` [M1] (1/D), ``E`` {'along_x', 'along_y', 'along',
-    'across_x', 'across_y', 'across'} ((gdot D)^2 D), ``beta`` (headline Estimate),
-    ``betas`` (dict of Estimates for along/across and x/y/mean), ``grid_shape``, ``n_frames``.
+    'frames': ``v - L x``), ``steady``, ``nonaffine`` (a :class:`NonAffineDisplacement`).
+    Results: ``k_along`` [M0], ``k_across`` [M1] (1/D), ``E`` {'along_x', ..., 'across'}
+    ((gdot D)^2 D, one-step field, floor-corrected), ``beta`` (headline Estimate), ``betas``
+    (one-step, with the lowest mode, by name), ``variants`` ({field: {'with_lowest_mode' |
+    'without_lowest_mode': {name: Estimate}}}, fields 'step' and 'tau=...'), ``spectra``
+    ({field: {'k_along', 'k_across', 'E': {...}}}), ``field_reasons``, ``n_frames``.
     """
 
-    def __init__(self, grid: float = 0.5, k_min: Optional[float] = None, k_max: float = 0.5,
-                 max_frames: int = 200, n_blocks: int = 8, bins_per_decade: float = 10.0,
-                 source: str = "auto", steady: Any = None, neighbours: int = 12):
+    def __init__(self, k_min: Optional[float] = None, k_max: float = 0.5,
+                 taus: Sequence[float] = (), max_frames: int = 100, n_blocks: int = 8,
+                 bins_per_decade: float = 10.0, source: str = "auto", steady: Any = None,
+                 nonaffine: Any = None):
         if source not in ("auto", "stored", "frames"):
             raise ValueError("source must be 'auto', 'stored' or 'frames'")
-        self.grid, self.k_min, self.k_max = float(grid), k_min, float(k_max)
+        self.k_min, self.k_max = k_min, float(k_max)
+        self.taus = tuple(float(t) for t in taus)
         self.max_frames, self.n_blocks = int(max_frames), int(n_blocks)
         self.bins_per_decade = float(bins_per_decade)
-        self.source, self.steady, self.neighbours = source, steady, int(neighbours)
+        self.source, self.steady, self.nonaffine = source, steady, nonaffine
+
+    @staticmethod
+    def label(tau: Optional[float]) -> str:
+        return "step" if tau is None else f"tau={tau:g}"
 
     def compute(self, traj: Trajectory) -> "VelocitySpectrum":
         st = resolve_steady(self.steady, traj)
         self._steady = st
         self._reason = st.reason
         d = mean_diameter(traj)
-        frames = st.frames
-        if frames.size > self.max_frames:
-            frames = frames[np.unique(np.round(np.linspace(0, frames.size - 1, self.max_frames)).astype(np.int64))]
-        self._frames = frames
         stored = traj.has("fluctuating_velocity")
         if self.source == "stored" and not stored:
             raise ValueError(f"{traj.path}: no stored fluctuating_velocity; use source='frames'")
         self._used = "stored" if (stored and self.source != "frames") else "frames"
-        r = traj.radius / d
-        e0s, e1s, l0s, l1s = [], [], [], []
-        self._shape = (0, 0)
-        for k in frames if self._reason is None else []:
-            cell = traj.box[k] / d
-            L = traj.velocity_gradient[k]
-            gdot = float(L[0, 1])
-            if gdot == 0.0:
+        sets = {"step": _FieldSet("step")}
+        frames = st.frames
+        self._mxy: Optional[tuple[int, int]] = None
+
+        def window(cell: np.ndarray) -> tuple[int, int]:
+            if self._mxy is None:
+                l0 = float(cell[0, 0])
+                c = abs(float(np.linalg.det(cell))) / l0
+                self._mxy = (int(math.floor(self.k_max * l0 + 1e-9)),
+                             int(math.floor(self.k_max * c + 1e-9)))
+            return self._mxy
+
+        if self._reason is None:
+            for k in _thin(frames, self.max_frames):
+                L = traj.velocity_gradient[k]
+                gdot = float(L[0, 1])
+                if gdot == 0.0:
+                    continue
+                x = np.asarray(traj.position(int(k)), dtype=np.float64)
+                if self._used == "stored":
+                    u = np.asarray(traj.fluctuating_velocity(int(k)), dtype=np.float64)
+                else:
+                    u = np.asarray(traj.velocity(int(k)), dtype=np.float64) - x @ L.T
+                cell = traj.box[k] / d
+                sets["step"].add(x / d, u / (gdot * d), cell, float(traj.strain[k]), *window(cell))
+            if not sets["step"].rows:
+                sets["step"].reason = "no steady-state frame with a non-zero shear rate"
+        for tau in self.taus:
+            fs = sets.setdefault(self.label(tau), _FieldSet(self.label(tau)))
+            if self._reason is not None:
+                fs.reason = self._reason
                 continue
-            x = np.asarray(traj.position(int(k)), dtype=np.float64)
-            if self._used == "stored":
-                u = np.asarray(traj.fluctuating_velocity(int(k)), dtype=np.float64)
-            else:
-                u = np.asarray(traj.velocity(int(k)), dtype=np.float64) - x @ L.T
-            u = u / (gdot * d)
-            x = x / d
-            l0, l1 = float(np.linalg.norm(cell[:, 0])), float(np.linalg.norm(cell[:, 1]))
-            if self._shape == (0, 0):
-                height = abs(float(np.linalg.det(cell))) / l0      # row spacing = grid in y
-                self._shape = (_even(l0 / self.grid), _even(height / self.grid))
-            fld = grid_field(x, r, u, cell, *self._shape, neighbours=self.neighbours)
-            e0, e1 = line_spectra(fld, l0, l1)
-            e0s.append(e0)
-            e1s.append(e1)
-            l0s.append(l0)
-            l1s.append(l1)
-        nfu = len(e0s)
-        self._nf = nfu
-        if self._reason is None and nfu == 0:
-            self._reason = "no steady-state frame with a non-zero shear rate"
-        if nfu:
-            E0, E1 = np.stack(e0s), np.stack(e1s)           # [F, M, 2]
-            self._k0 = np.arange(1, E0.shape[1] + 1) / float(np.mean(l0s))
-            self._k1 = np.arange(1, E1.shape[1] + 1) / float(np.mean(l1s))
-        else:
-            E0 = np.zeros((0, 0, 2))
-            E1 = np.zeros((0, 0, 2))
-            self._k0 = self._k1 = np.zeros(0)
-        self._E0m = E0.mean(axis=0) if nfu else np.zeros((0, 2))
-        self._E1m = E1.mean(axis=0) if nfu else np.zeros((0, 2))
-        self._fit(E0, E1, traj, frames)
+            self._tau_field(traj, fs, tau, d, window)
+        for fs in sets.values():
+            if fs.reason is None or not fs.rows:
+                fs.finish(self.n_blocks, self.k_min, self.k_max, self.bins_per_decade)
+        self._sets = sets
+        step = sets["step"]
+        self._k0, self._k1, self._E = step.k0, step.k1, step.E
+        if self._reason is None and step.reason:
+            self._reason = step.reason
         return self._done()
 
-    def _fit(self, E0: np.ndarray, E1: np.ndarray, traj: Trajectory, frames: np.ndarray) -> None:
-        self._betas: dict[str, Estimate] = {}
-        kmin0 = self.k_min if self.k_min is not None else (self._k0[0] if self._k0.size else 0.0)
-        kmin1 = self.k_min if self.k_min is not None else (self._k1[0] if self._k1.size else 0.0)
-        self._kmin = (float(kmin0), float(kmin1))
-        if self._reason is not None:
+    def _tau_field(self, traj: Trajectory, fs: _FieldSet, tau: float, d: float, window) -> None:
+        na = self.nonaffine
+        if na is None:
+            fs.reason = "not computed: no non-affine displacement given for tracer windows"
             return
-        nf = E0.shape[0]
-        edges = block_edges(nf, self.n_blocks)
-        nb = edges.size - 1
-        M0, M1 = E0.shape[1], E1.shape[1]
-        flat = np.concatenate([E0.reshape(nf, -1), E1.reshape(nf, -1), np.ones((nf, 1))], axis=1)
-        sums = np.add.reduceat(flat, edges[:-1], axis=0)
-        k0, k1, bpd, kmax = self._k0, self._k1, self.bins_per_decade, self.k_max
-
-        def betas(t: np.ndarray) -> np.ndarray:
-            n = t[-1]
-            a = (t[: 2 * M0] / n).reshape(M0, 2)
-            c = (t[2 * M0: 2 * M0 + 2 * M1] / n).reshape(M1, 2)
-            out = []
-            for spec, k, kmin in ((a, k0, kmin0), (c, k1, kmin1)):
-                for col in (spec[:, 0], spec[:, 1], spec.mean(axis=1)):
-                    out.append(binned_loglog_slope(k, col, kmin, kmax, bpd)[0])
-            return np.array(out)
-
-        theta, se, _ = jackknife(sums, betas)
-        strain = traj.strain[frames]
-        bstrain = float((strain[-1] - strain[0]) * nf / max(1, nf - 1) / nb) if nf > 1 else None
-        names = ["along_x", "along_y", "along", "across_x", "across_y", "across"]
-        nbins0 = binned_loglog_slope(k0, self._E0m.mean(axis=1), kmin0, kmax, bpd)[1]
-        nbins1 = binned_loglog_slope(k1, self._E1m.mean(axis=1), kmin1, kmax, bpd)[1]
-        for i, name in enumerate(names):
-            kmin, nbins = (kmin0, nbins0) if i < 3 else (kmin1, nbins1)
-            extra = {"k_min": float(kmin), "k_max": kmax, "n_bins": int(nbins)}
-            if not np.isfinite(theta[i]):
-                self._betas[name] = Estimate.missing(
-                    f"fewer than {MIN_FIT_BINS} log-k bins with E > 0 in the fit range "
-                    f"[{kmin:.4g}, {kmax:.4g}] (cell too small for the grid spacing "
-                    f"{self.grid:g} D, or no velocity fluctuations)", **extra)
-            else:
-                self._betas[name] = estimate_from_jackknife(theta[i], se[i], n_blocks=nb,
-                                                            n_samples=nf, block_strain=bstrain,
-                                                            extra=extra)
+        if not na.computed:
+            na.compute(traj)
+        frames, strain = na.frames, na.strain
+        if frames.size < 2:
+            fs.reason = "not computed: fewer than 2 steady-state frames"
+            return
+        interval = float(np.median(np.diff(strain)))
+        lag = int(round(tau / interval))
+        if lag < 1 or abs(lag * interval - tau) > 0.5 * interval or lag >= frames.size:
+            fs.reason = (f"not computed: window tau = {tau:g} is not a whole number of frame "
+                         f"intervals ({interval:.4g} strain) within the {frames.size} steady "
+                         f"frames")
+            return
+        ds = na.displacement
+        for i in _thin(np.arange(frames.size - lag), self.max_frames):
+            t = float(strain[i + lag] - strain[i])
+            u = (ds[i + lag] - ds[i]) / t                 # D per strain = gdot D
+            k = int(frames[i])
+            cell = traj.box[k] / d
+            fs.add(np.asarray(traj.position(k), dtype=np.float64) / d, u, cell, float(strain[i]),
+                   *window(cell))
+        fs.tau_actual = float(lag * interval)
 
     # -- results ---------------------------------------------------------------------------------
     @result
@@ -249,29 +391,43 @@ class VelocitySpectrum(Analysis):
 
     @result
     def E(self) -> dict:
-        a, c = self._E0m, self._E1m
-        return {"along_x": a[:, 0], "along_y": a[:, 1], "along": a.mean(axis=1) if a.size else a[:, 0],
-                "across_x": c[:, 0], "across_y": c[:, 1], "across": c.mean(axis=1) if c.size else c[:, 0]}
+        return dict(self._E)
 
     @result
     def beta(self) -> Estimate:
         if self._reason is not None:
-            return Estimate.missing(self._reason, k_min=self._kmin[0], k_max=self.k_max)
-        return self._betas["along"]
+            return Estimate.missing(self._reason, k_min=self.k_min, k_max=self.k_max)
+        return self._sets["step"].estimates["with_lowest_mode"]["along"]
 
     @result
     def betas(self) -> dict:
         if self._reason is not None:
             return {}
-        return dict(self._betas)
+        return dict(self._sets["step"].estimates["with_lowest_mode"])
 
     @result
-    def grid_shape(self) -> tuple[int, int]:
-        return self._shape
+    def variants(self) -> dict:
+        return {lab: dict(fs.estimates) for lab, fs in self._sets.items()
+                if getattr(fs, "estimates", None)}
+
+    @result
+    def field_reasons(self) -> dict:
+        return {lab: fs.reason for lab, fs in self._sets.items() if fs.reason}
+
+    @result
+    def spectra(self) -> dict:
+        return {lab: {"k_along": fs.k0, "k_across": fs.k1, "E": dict(fs.E),
+                      "n_frames": fs.n_frames, "tau": getattr(fs, "tau_actual", None)}
+                for lab, fs in self._sets.items() if hasattr(fs, "k0")}
+
+    @result
+    def window_modes(self) -> tuple[int, int]:
+        """(Mx, My): the 2D window of modes (along x, across y)."""
+        return self._mxy or (0, 0)
 
     @result
     def n_frames(self) -> int:
-        return self._nf
+        return getattr(self._sets["step"], "n_frames", 0)
 
     @result
     def source_used(self) -> str:
@@ -286,15 +442,17 @@ class VelocitySpectrum(Analysis):
         E = self.E
         for key, k, ls in (("along_x", self._k0, "-"), ("along_y", self._k0, "-"),
                            ("across_x", self._k1, "--"), ("across_y", self._k1, "--")):
-            if k.size:
-                ax.loglog(k, E[key], ls, lw=0.8, label=key.replace("_", " "))
+            if k.size and np.any(E[key] > 0):
+                ax.loglog(k, np.where(E[key] > 0, E[key], np.nan), ls, lw=0.8,
+                          label=key.replace("_", " "))
         b = self.beta
         if b.ok and self._k0.size:
-            sel = (self._k0 >= self._kmin[0]) & (self._k0 <= self.k_max)
+            kmin = b.extra.get("k_min") or self._k0[0]
+            sel = (self._k0 >= kmin * (1 - 1e-9)) & (self._k0 <= self.k_max)
             kk = self._k0[sel]
             ee = E["along"][sel]
-            c = math.exp(float(np.mean(np.log(ee) + b.value * np.log(kk))))
-            ax.loglog(kk, c * kk ** -b.value, "k-", lw=1.0, label=rf"$\beta$ = {b.value:.3f}")
+            cst = math.exp(float(np.mean(np.log(ee) + b.value * np.log(kk))))
+            ax.loglog(kk, cst * kk ** -b.value, "k-", lw=1.0, label=rf"$\beta$ = {b.value:.3f}")
         ax.axvline(self.k_max, color="grey", lw=0.5)
         ax.set_xlabel(r"$k$ (1/D)")
         ax.set_ylabel(r"$E(k)$ $((\dot\gamma D)^2 D)$")

@@ -98,3 +98,49 @@ def contacts_from_pairs(pairs: np.ndarray) -> ContactFrame:
     p = np.sort(np.asarray(pairs, dtype=np.int32).reshape(-1, 2), axis=1)
     m = p.shape[0]
     return ContactFrame(p, np.zeros((m, 2), np.int32), np.zeros((m, 2)), np.zeros((m, 2)))
+
+
+def power_law_field(rng: np.random.Generator, x: np.ndarray, cell: np.ndarray, beta: float,
+                    k_max: float = 0.5, components: int = 2) -> np.ndarray:
+    """A Gaussian random field, periodic in the (sheared) cell, sampled at ``x``: [N, components].
+
+    Its modes are the window of :mod:`harness.observables.spectrum` (``|k_x| <= k_max``,
+    ``|k_y| <= My / c`` around ``k_y = 0``, ``My = floor(k_max c)``), with power
+    ``|n0|^-beta g(|q|) / Z(n0)`` (``q = k_y c``, ``g(q) = max(|q|, 1)^-beta``, ``Z`` the sum of
+    ``g`` over the row, so that the spectrum of the x lines is ``|k_x|^-beta`` exactly; the
+    ``n0 = 0`` row has weight 1). The y-line spectrum is then ``~ |k_y|^-beta`` (up to the
+    ``|q| < 1`` plateau). ``x`` and ``cell`` in the same length unit.
+    """
+    l0, b = float(cell[0, 0]), float(cell[0, 1])
+    c = abs(float(np.linalg.det(cell))) / l0
+    mx, my = int(np.floor(k_max * l0 + 1e-9)), int(np.floor(k_max * c + 1e-9))
+    tilt = b / l0
+    n0 = np.arange(mx + 1)
+    r = np.round(n0 * tilt)
+    j = np.arange(-my, my + 1)
+    q = np.abs(j[None, :] - (n0 * tilt - r)[:, None])
+    g = np.maximum(q, 1.0) ** -float(beta)
+    amp2 = g / g.sum(axis=1, keepdims=True) * np.where(n0 > 0, np.maximum(n0, 1) ** -float(beta), 1.0)[:, None]
+    amp2[0, my] = 0.0
+    s = np.asarray(x, dtype=np.float64) @ np.linalg.inv(cell).T
+    a = np.exp(2j * np.pi * (np.outer(s[:, 0], n0) + np.outer(s[:, 1], r)))       # [N, mx+1]
+    bj = np.exp(2j * np.pi * np.outer(s[:, 1], j))                                 # [N, 2my+1]
+    out = np.empty((s.shape[0], components))
+    for comp in range(components):
+        coef = np.sqrt(amp2) * (rng.normal(size=amp2.shape) + 1j * rng.normal(size=amp2.shape))
+        out[:, comp] = np.real(np.einsum("ia,ab,ib->i", a, coef, bj))
+    return out
+
+
+def jittered_packing(rng: np.random.Generator, n: int, spacing: float = 1.08,
+                     jitter: float = 0.2) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """A dense jittered hexagonal packing of polydisperse discs (D in [0.5, 1.5], mean 1):
+    ``(radius [n], s0 [n,2] fractional, l0, h0)``."""
+    nx = int(round(np.sqrt(n / (np.sqrt(3) / 2))))
+    ny = int(np.ceil(n / nx))
+    i, k = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
+    s0 = np.stack([(i + 0.5 * (k % 2)).ravel() / nx, k.ravel() / ny], axis=1)[:n]
+    s0 = np.mod(s0 + rng.uniform(-jitter, jitter, s0.shape) * [1 / nx, 1 / ny], 1.0)
+    radius = rng.uniform(0.25, 0.75, n)
+    radius *= 0.5 / radius.mean()
+    return radius, s0, nx * spacing, ny * spacing * np.sqrt(3) / 2
