@@ -59,17 +59,18 @@ def test_spectrum_recovers_the_exponent_on_disordered_discs(tmp_path, beta):
     assert vs.k_along[0] == pytest.approx(1 / traj_l0(path), rel=1e-6)
     assert vs.beta.extra["k_min"] == pytest.approx(vs.k_along[0])
     assert vs.beta is not None and vs.beta.value == v["with_lowest_mode"]["along"].value
-    keys = ("along", "across", "along_x", "along_y", "across_x", "across_y") if beta is None \
-        else ("along", "across")
+    keys = ("along", "across", "along_x", "along_y", "across_x", "across_y")
     variants = ("with_lowest_mode", "without_lowest_mode") if beta is None else ("with_lowest_mode",)
     for variant in variants:
         for key in keys:
             e = v[variant][key]
             assert abs(e.value - want) < 0.05, (variant, key)
             assert e.stderr < 0.03, (variant, key)
-    if beta is not None:    # the variant without the lowest mode: measured, a looser bound
-        for key in ("along", "across"):
-            assert abs(v["without_lowest_mode"][key].value - want) < 0.1, key
+    if beta is not None:
+        # without the lowest mode: along x as tight; across y measured +0.03 to +0.09 (the
+        # linear binning of the sheared modes' k_y mixes the plateau of the test field in)
+        assert abs(v["without_lowest_mode"]["along"].value - want) < 0.05
+        assert abs(v["without_lowest_mode"]["across"].value - want) < 0.1
 
 
 def traj_l0(path):

@@ -84,6 +84,7 @@ from harness.stats import Estimate, block_edges, estimate_from_jackknife, jackkn
 from harness.trajectory import Trajectory
 
 MIN_FIT_BINS = 3
+STRUCTURE_FRAMES = 16       # frames whose disc positions give the mean structure factor
 NAMES = ("along_x", "along_y", "along", "across_x", "across_y", "across")
 
 
@@ -111,40 +112,79 @@ def fourier_window(s: np.ndarray, u: np.ndarray, mx: int, jy: int, tilt: float) 
     return np.moveaxis(re + 1j * im, 0, -1)
 
 
-def _frame_terms(s: np.ndarray, u: np.ndarray, tilt: float, mx: int, my: int) -> dict:
-    """Per-frame sums (see the module docstring): raw and structure-factor line spectra [m, C],
-    and T, mV, den = 1 + sbar - m for the floor correction. ``u`` [N,2]."""
-    jy = my + 2
+def _frame_power(s: np.ndarray, u: np.ndarray, tilt: float, mx: int, jy: int) -> tuple:
+    """|c|^2 on the window ``n0 = 0..mx``, ``j = -jy..jy`` ([mx+1, 2jy+1, 2]) and the variance
+    [2] of one frame's disc velocities ``u`` [N,2] (mean removed)."""
     u = u - u.mean(axis=0)
-    ones = np.ones((u.shape[0], 1))
-    c = fourier_window(s, np.concatenate([u, ones], axis=1), mx, jy, tilt)
-    p = np.abs(c) ** 2                                    # [mx+1, 2jy+1, 3]: ux, uy, S
+    p = np.abs(fourier_window(s, u, mx, jy, tilt)) ** 2
+    return p, np.mean(u * u, axis=0)
+
+
+def structure_factor(s: np.ndarray, tilt: float, mx: int, jy: int) -> np.ndarray:
+    """``S(n0, j) = |(1/N) sum_i exp(-2 pi i (n0 s0 + (r + j) s1))|^2`` for ``n0 = 0..mx``,
+    ``j = -jy..jy`` (``r = round(n0 tilt)``: ``j ~ k_y c``): [mx+1, 2jy+1]."""
+    return np.abs(fourier_window(s, np.ones((s.shape[0], 1)), mx, jy, tilt)[:, :, 0]) ** 2
+
+
+def _across_weights(tilt: float, mx: int, jy: int, nbins: int) -> np.ndarray:
+    """Linear share of mode (n0, j) in the |k_y| bins 0..nbins-1 (bin m at m/c) of one frame,
+    rows n0 > 0 counted twice (the modes -n0): [nbins, mx+1, 2jy+1]."""
+    n0 = np.arange(mx + 1)
     j = np.arange(-jy, jy + 1)
-    mid = np.abs(j) <= my
-    # the window R, both signs of n0: rows n0 > 0 count twice, (0, 0) excluded
-    rw = np.where(np.arange(mx + 1) > 0, 2.0, 1.0)
-    inr = rw[:, None] * mid[None, :]
-    inr[0, jy] = 0.0
-    tot = np.einsum("ab,abc->c", inr, p)
-    n = u.shape[0]
-    m_frac = float(inr.sum()) / n
-    var = np.mean(u * u, axis=0)
-    along = 2.0 * p[:, mid, :].sum(axis=1)[1:]            # n0 = 1..mx
-    # across: |k_y| c = |j - phi(n0)|, linear share between the two nearest integer bins
-    phi = np.arange(mx + 1) * tilt - np.round(np.arange(mx + 1) * tilt)
-    q = np.abs(j[None, :] - phi[:, None])
+    phi = n0 * tilt - np.round(n0 * tilt)
+    q = np.abs(j[None, :] - phi[:, None])                 # |k_y| c of the mode
     lo = np.floor(q).astype(np.int64)
     f = q - lo
-    across = np.zeros((my + 2, 3))
-    w = rw[:, None]
+    rw = np.where(n0 > 0, 2.0, 1.0)[:, None]
+    w = np.zeros((nbins, mx + 1, 2 * jy + 1))
+    ia, ib = np.meshgrid(n0, np.arange(2 * jy + 1), indexing="ij")
     for shift, frac in ((0, 1.0 - f), (1, f)):
-        b = lo + shift
-        ok = b <= my + 1
-        wt = (w * frac)[ok]
-        for comp in range(3):
-            across[:, comp] += np.bincount(b[ok], wt * p[:, :, comp][ok], minlength=my + 2)[:my + 2]
-    return {"along": along, "across": across[1:my + 1],
-            "T": tot[:2], "mV": m_frac * var, "den": 1.0 + tot[2] - m_frac, "V": var}
+        bb = lo + shift
+        ok = bb < nbins
+        np.add.at(w, (bb[ok], ia[ok], ib[ok]), (rw * frac)[ok])
+    return w
+
+
+class _Deconvolution:
+    """Removes the sampling floor: ``<|c(G)|^2> = sum_q P(q) S(G - q) + (V - sum_R P) / N``.
+
+    Unknowns ``P`` on the half window ``H`` (``n0 > 0``, or ``n0 = 0`` and ``j > 0``; the field
+    is real so ``P(-G) = P(G)``), ``S`` the frame-mean structure factor on the doubled window,
+    ``V`` the disc-velocity variance, ``N`` the number of discs. ``solve`` returns ``P`` on the
+    whole ``[mx+1, 2jy+1]`` array (zero outside ``H``)."""
+
+    def __init__(self, s_mean: np.ndarray, mx: int, jy: int, n: int):
+        n0 = np.arange(mx + 1)
+        j = np.arange(-jy, jy + 1)
+        ga, gj = np.meshgrid(n0, j, indexing="ij")
+        half = (ga > 0) | (gj > 0)
+        self.shape = (mx + 1, 2 * jy + 1)
+        self.half = half
+        a, b = ga[half], gj[half]
+        JY = (s_mean.shape[1] - 1) // 2
+
+        def kern(dn: np.ndarray, dj: np.ndarray) -> np.ndarray:
+            neg = dn < 0
+            dn, dj = np.where(neg, -dn, dn), np.where(neg, -dj, dj)
+            out = s_mean[dn, np.clip(dj + JY, 0, 2 * JY)]
+            return np.where((dn == 0) & (dj == 0), 1.0, out)
+
+        A = kern(a[:, None] - a[None, :], b[:, None] - b[None, :]) \
+            + kern(a[:, None] + a[None, :], b[:, None] + b[None, :]) - 2.0 / n
+        from scipy.linalg import lu_factor
+
+        self.lu = lu_factor(A)
+        self.n = n
+
+    def solve(self, pbar: np.ndarray, var: float) -> np.ndarray:
+        from scipy.linalg import lu_solve
+
+        x = lu_solve(self.lu, pbar[self.half] - var / self.n)
+        out = np.zeros(self.shape)
+        # the smooth part plus the flat floor of what it does not explain (uncorrelated disc
+        # velocities, power beyond the window): the measured power less the leakage only
+        out[self.half] = x + (var - 2.0 * x.sum()) / self.n
+        return out
 
 
 def binned_loglog_slope(k: np.ndarray, e: np.ndarray, k_min: float, k_max: float,
@@ -169,27 +209,42 @@ def binned_loglog_slope(k: np.ndarray, e: np.ndarray, k_min: float, k_max: float
 
 
 class _FieldSet:
-    """Per-frame terms of one velocity field (one-step or one tracer window), then the fit."""
+    """Per-frame power of one velocity field (one-step or one tracer window), then the fit."""
 
-    def __init__(self, label: str):
+    def __init__(self, label: str, shared: dict):
         self.label = label
-        self.rows: list[dict] = []
+        self.shared = shared                  # the structure factor, common to all fields
+        self.power: list[np.ndarray] = []
+        self.var: list[np.ndarray] = []
         self.strain: list[float] = []
         self.l0: list[float] = []
         self.c: list[float] = []
+        self.wsum: Optional[np.ndarray] = None
         self.reason: Optional[str] = None
 
     def add(self, x: np.ndarray, u: np.ndarray, cell: np.ndarray, strain: float, mx: int,
-            my: int) -> None:
+            my: int, structure: bool = False) -> None:
         s = x @ np.linalg.inv(cell).T
         l0 = float(cell[0, 0])
-        self.rows.append(_frame_terms(s, u, float(cell[0, 1]) / l0, mx, my))
+        tilt = float(cell[0, 1]) / l0
+        jy = my + 2
+        p, v = _frame_power(s, u, tilt, mx, jy)
+        self.power.append(p)
+        self.var.append(v)
+        w = _across_weights(tilt, mx, jy, my + 1)
+        self.wsum = w if self.wsum is None else self.wsum + w
+        sh = self.shared
+        if structure:
+            sf = structure_factor(s, tilt, 2 * mx, 2 * jy)
+            sh["sum"] = sf if "sum" not in sh else sh["sum"] + sf
+            sh["count"] = sh.get("count", 0) + 1
+            sh["n"] = s.shape[0]
         self.strain.append(strain)
         self.l0.append(l0)
         self.c.append(abs(float(np.linalg.det(cell))) / l0)
 
     def finish(self, n_blocks: int, k_min: Optional[float], k_max: float, bpd: float) -> None:
-        nf = len(self.rows)
+        nf = len(self.power)
         self.n_frames = nf
         self.estimates: dict[str, dict[str, Estimate]] = {}
         if nf == 0:
@@ -197,16 +252,24 @@ class _FieldSet:
             self.k0 = self.k1 = np.zeros(0)
             self.E = {k: np.zeros(0) for k in NAMES}
             return
+        sh = self.shared
+        if "deconv" not in sh:
+            mx, jy = self.power[0].shape[0] - 1, (self.power[0].shape[1] - 1) // 2
+            sh["deconv"] = _Deconvolution(sh["sum"] / sh["count"], mx, jy, sh["n"])
+        dec: _Deconvolution = sh["deconv"]
         l0, c = float(np.mean(self.l0)), float(np.mean(self.c))
-        ma, mc = self.rows[0]["along"].shape[0], self.rows[0]["across"].shape[0]
-        self.k0 = np.arange(1, ma + 1) / l0
-        self.k1 = np.arange(1, mc + 1) / c
-        flat = np.stack([np.concatenate([r["along"].ravel(), r["across"].ravel(), r["T"], r["mV"],
-                                         [r["den"], 1.0]]) for r in self.rows])
+        ma1, nj = self.power[0].shape[0], self.power[0].shape[1]
+        jy = (nj - 1) // 2
+        my = jy - 2
+        wacross = (self.wsum / nf)[1:]                    # bins 1..my: [my, mx+1, 2jy+1]
+        mid = np.abs(np.arange(-jy, jy + 1)) <= my
+        self.k0 = np.arange(1, ma1) / l0
+        self.k1 = np.arange(1, my + 1) / c
+        flat = np.stack([np.concatenate([p.ravel(), v, [1.0]]) for p, v in zip(self.power, self.var)])
         edges = block_edges(nf, n_blocks)
         nb = edges.size - 1
         sums = np.add.reduceat(flat, edges[:-1], axis=0)
-        na3, nc3 = 3 * ma, 3 * mc
+        npw = ma1 * nj * 2
         k0, k1 = self.k0, self.k1
         kmins = {"with_lowest_mode": (k_min if k_min is not None else k0[0],
                                       k_min if k_min is not None else k1[0]),
@@ -215,12 +278,15 @@ class _FieldSet:
 
         def spectra(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             n = t[-1]
-            a = t[:na3].reshape(ma, 3) / n
-            cc = t[na3:na3 + nc3].reshape(mc, 3) / n
-            T, mV, den = t[na3 + nc3:na3 + nc3 + 2], t[na3 + nc3 + 2:na3 + nc3 + 4], t[-2]
-            var_s = (T - mV) / den                        # smooth variance, x and y
-            ea = (a[:, :2] - var_s[None, :] * a[:, 2:3]) * l0
-            ec = (cc[:, :2] - var_s[None, :] * cc[:, 2:3]) * c
+            pbar = t[:npw].reshape(ma1, nj, 2) / n
+            var = t[npw:npw + 2] / n
+            ea = np.empty((ma1 - 1, 2))
+            ec = np.empty((my, 2))
+            for comp in range(2):
+                ps = dec.solve(pbar[:, :, comp], var[comp])
+                ps[0] *= 2.0                              # n0 = 0: j and -j, only j > 0 solved
+                ea[:, comp] = 2.0 * l0 * ps[1:, mid].sum(axis=1)
+                ec[:, comp] = c * np.einsum("mab,ab->m", wacross, ps)
             return ea, ec
 
         def betas(t: np.ndarray) -> np.ndarray:
@@ -232,14 +298,10 @@ class _FieldSet:
                         out.append(binned_loglog_slope(k, col, kmin, k_max, bpd)[0])
             return np.array(out)
 
-        ea, ec = spectra(sums.sum(axis=0))
+        tot = sums.sum(axis=0)
+        ea, ec = spectra(tot)
         self.E = {"along_x": ea[:, 0], "along_y": ea[:, 1], "along": ea.mean(axis=1),
                   "across_x": ec[:, 0], "across_y": ec[:, 1], "across": ec.mean(axis=1)}
-        tot = sums.sum(axis=0)
-        v = np.mean([r["V"] for r in self.rows], axis=0)
-        var_s = (tot[na3 + nc3:na3 + nc3 + 2] - tot[na3 + nc3 + 2:na3 + nc3 + 4]) / tot[-2]
-        # share of the variance the floor correction attributes to a smooth (correlated) field
-        self.smooth_fraction = var_s / np.where(v > 0, v, np.nan)
         theta, se, _ = jackknife(sums, betas)
         st = np.asarray(self.strain)
         bstrain = float((st[-1] - st[0]) * nf / max(1, nf - 1) / nb) if nf > 1 else None
@@ -309,7 +371,8 @@ class VelocitySpectrum(Analysis):
         if self.source == "stored" and not stored:
             raise ValueError(f"{traj.path}: no stored fluctuating_velocity; use source='frames'")
         self._used = "stored" if (stored and self.source != "frames") else "frames"
-        sets = {"step": _FieldSet("step")}
+        shared: dict = {}
+        sets = {"step": _FieldSet("step", shared)}
         frames = st.frames
         self._mxy: Optional[tuple[int, int]] = None
 
@@ -322,7 +385,9 @@ class VelocitySpectrum(Analysis):
             return self._mxy
 
         if self._reason is None:
-            for k in _thin(frames, self.max_frames):
+            sel = _thin(frames, self.max_frames)
+            sfr = set(_thin(sel, STRUCTURE_FRAMES).tolist())
+            for k in sel:
                 L = traj.velocity_gradient[k]
                 gdot = float(L[0, 1])
                 if gdot == 0.0:
@@ -333,17 +398,18 @@ class VelocitySpectrum(Analysis):
                 else:
                     u = np.asarray(traj.velocity(int(k)), dtype=np.float64) - x @ L.T
                 cell = traj.box[k] / d
-                sets["step"].add(x / d, u / (gdot * d), cell, float(traj.strain[k]), *window(cell))
-            if not sets["step"].rows:
+                sets["step"].add(x / d, u / (gdot * d), cell, float(traj.strain[k]), *window(cell),
+                                 structure=int(k) in sfr)
+            if not sets["step"].power:
                 sets["step"].reason = "no steady-state frame with a non-zero shear rate"
         for tau in self.taus:
-            fs = sets.setdefault(self.label(tau), _FieldSet(self.label(tau)))
+            fs = sets.setdefault(self.label(tau), _FieldSet(self.label(tau), shared))
             if self._reason is not None:
                 fs.reason = self._reason
                 continue
             self._tau_field(traj, fs, tau, d, window)
         for fs in sets.values():
-            if fs.reason is None or not fs.rows:
+            if fs.reason is None or not fs.power:
                 fs.finish(self.n_blocks, self.k_min, self.k_max, self.bins_per_decade)
         self._sets = sets
         step = sets["step"]
@@ -371,13 +437,15 @@ class VelocitySpectrum(Analysis):
                          f"frames")
             return
         ds = na.displacement
-        for i in _thin(np.arange(frames.size - lag), self.max_frames):
+        sel = _thin(np.arange(frames.size - lag), self.max_frames)
+        sfr = set(_thin(sel, STRUCTURE_FRAMES).tolist()) if not fs.shared.get("count") else set()
+        for i in sel:
             t = float(strain[i + lag] - strain[i])
             u = (ds[i + lag] - ds[i]) / t                 # D per strain = gdot D
             k = int(frames[i])
             cell = traj.box[k] / d
             fs.add(np.asarray(traj.position(k), dtype=np.float64) / d, u, cell, float(strain[i]),
-                   *window(cell))
+                   *window(cell), structure=int(i) in sfr)
         fs.tau_actual = float(lag * interval)
 
     # -- results ---------------------------------------------------------------------------------
