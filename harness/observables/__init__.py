@@ -23,6 +23,7 @@ are properties that raise :class:`NotComputedError` before ``compute``, ``plot(a
 :class:`VelocitySpectrum`          E(k) along/across the flow and beta
 :class:`PairDispersion`            lambda(tau) of pairs in contact, alpha
 :class:`SingleParticleDispersion`  lambda(tau) of single particles, alpha
+:class:`Homogeneity`               mean u_x(y) profiles per strain window, localization index
 =================================  ==========================================================
 
 :func:`reconstruction_error` measures the frame reconstruction of ``ds`` against the stored
@@ -33,6 +34,7 @@ trajectories with known answers: :mod:`harness.observables.synthetic`.
 from harness.observables._base import NotComputedError
 from harness.observables.diffusion import PairDispersion, SingleParticleDispersion
 from harness.observables.frames import SteadyState, mean_diameter, unflip_cells
+from harness.observables.homogeneity import Homogeneity
 from harness.observables.nonaffine import (NonAffineDisplacement, affine_maps, frame_increments,
                                            reconstruction_error)
 from harness.observables.spectrum import VelocitySpectrum, fourier_window
@@ -43,5 +45,5 @@ __all__ = [
     "NotComputedError", "SteadyState", "PackingStructure", "StressRatio", "NonAffineDisplacement",
     "TracerVelocities", "VelocitySpectrum", "PairDispersion", "SingleParticleDispersion",
     "reconstruction_error", "unflip_cells", "mean_diameter", "affine_maps", "frame_increments",
-    "fourier_window", "remove_rattlers",
+    "fourier_window", "remove_rattlers", "Homogeneity",
 ]

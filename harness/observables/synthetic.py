@@ -53,10 +53,14 @@ def write_synthetic(path: Union[str, Path], *, radius: np.ndarray, s0: np.ndarra
                     phase: Optional[Callable[[int], int]] = None,
                     tilt0: float = 0.0, eps_per_strain: float = 0.0, strain0: float = 0.0,
                     store_optional: bool = False, steps_per_frame: int = 10,
-                    engine: str = "synthetic") -> Path:
+                    engine: str = "synthetic",
+                    increments_at: Optional[Callable[[int, np.ndarray, np.ndarray], np.ndarray]] = None
+                    ) -> Path:
     """Write a synthetic trajectory; returns its path.
 
-    ``increments(k)``: non-affine displacement [N,2] (length) added over interval k -> k+1.
+    ``increments(k)``: non-affine displacement [N,2] (length) added over interval k -> k+1;
+    ``increments_at(k, x, cell)``: the same from the frame's positions and unflipped cell (added
+    to ``increments``; e.g. a shear band ``u_x(y)``).
     ``fluctuation(k, x, cell)``: the one-step fluctuating velocity [N,2] at frame k (velocity is
     ``L x`` plus it). ``contacts(k, x, cell)``: a ContactFrame or None. ``stress(k)``: [2,2].
     ``phase(k)``: phase number (default 2, shear).
@@ -87,6 +91,8 @@ def write_synthetic(path: Union[str, Path], *, radius: np.ndarray, s0: np.ndarra
                       box=flip(cells[k]), velocity_gradient=L, stress=st, contacts=cf, **kw)
         if k + 1 < n_frames:
             inc = increments(k) if increments is not None else np.zeros((n, 2))
+            if increments_at is not None:
+                inc = inc + increments_at(k, x, cells[k])
             amap = cells[k + 1] @ np.linalg.inv(cells[k])
             x = x @ amap.T + inc
             nad = nad + inc

@@ -1,0 +1,244 @@
+"""Is the flow homogeneous? Profiles of the mean non-affine velocity and a localization index.
+
+The paper's bi-periodic cell is meant to shear homogeneously ("a homogeneous steady state is
+reached"); a shear band shows as a mean profile ``u_x(y)`` of the non-affine (fluctuating)
+velocity: part of the cell moves faster than the imposed ``gdot y``, part slower. Its
+signatures elsewhere are a box-scale mode in the single-particle dispersion
+(``lambda_x >> lambda_y``) and a flatness near a sinusoid's -1.5 at long windows.
+
+Per window (consecutive, non-overlapping stretches of ``window`` strain of the steady state;
+the last partial one is dropped):
+
+* ``u_i = (s_i(t1) - s_i(t0)) / (t1 - t0)``: the mean non-affine velocity of disc ``i`` over
+  the window (``s`` from :class:`NonAffineDisplacement`, D, particle mean removed), in
+  ``gdot D``, at the disc's height ``y_i`` at ``t0`` as a fraction of the cell height
+  (``s1 = (H^-1 x)_1 mod 1``: Cartesian y / height, exact in the sheared cell).
+* Profiles: the mean of ``u_x`` and ``u_y`` in ``n_bins`` bins of ``y`` (across the flow) and
+  of the fractional coordinate along the flow ``s0`` (x at fixed y, period ``l0``).
+* Profile modes ``a_m = (1/N) sum_i u_x,i exp(-2 pi i m y_i)``, ``m = 1..M`` (``M = n_bins / 2``;
+  a direct sum over the discs, no binning bias).
+* Localization index ``I = |a_1|^2 / sum_{m=1..M} |a_m|^2``: the share of the fluctuation
+  energy of the mean ``u_x(y)`` profile in the lowest mode across the flow. A band across the
+  whole cell (one fast and one slow layer: the lowest mode the periodic cell allows) gives
+  ``I -> 1``; also reported: the band amplitude ``2 |a_1|`` and the share of the variance of
+  ``u_x`` it carries, ``2 |a_1|^2 / var(u_x)``.
+
+Null model and threshold: in a homogeneous flow whose disc velocities are independent of their
+height (same N, same velocities, heights at random), the ``a_m`` are sums of N independent
+terms: complex Gaussian with the same variance ``var(u_x) / N`` for every ``m``, so
+``|a_m|^2`` are independent exponentials and ``I ~ Beta(1, M - 1)``:
+``P(I > t) = (1 - t)^(M - 1)``. A window is flagged when ``I`` exceeds the ``1 - alpha /
+n_windows`` quantile of that law (``alpha = 0.01``, Bonferroni over the windows): a homogeneous
+run is flagged anywhere with probability <= 1 %. Correlated homogeneous fluctuations (the
+paper's k^-1.24 spectrum) put more energy in low modes than this null; over windows of
+``window = 0.5`` strain they average out, while a band's profile persists and grows with the
+window; the threshold is therefore a conservative test of "not homogeneous", and the profiles
+in the report show what was flagged.
+
+Headline: the mean index over the windows, standard error the scatter over windows / sqrt(n)
+(windows are independent stretches of strain). "not computed: why" when there is no window.
+"""
+from __future__ import annotations
+
+from typing import Any, Optional
+
+import numpy as np
+
+from harness.observables._base import Analysis, result
+from harness.observables.frames import mean_diameter
+from harness.observables.nonaffine import resolve_nonaffine
+from harness.stats import Estimate
+from harness.trajectory import Trajectory
+
+ALPHA = 0.01
+
+
+def profile_modes(y: np.ndarray, u: np.ndarray, m_max: int) -> np.ndarray:
+    """``a_m = mean_i u_i exp(-2 pi i m y_i)`` for m = 1..m_max (``y`` in cell heights)."""
+    m = np.arange(1, m_max + 1)
+    return np.exp(-2j * np.pi * np.outer(m, y)) @ u / y.size
+
+
+def binned_profile(coord: np.ndarray, u: np.ndarray, n_bins: int) -> np.ndarray:
+    """Mean of ``u`` [N, C] in ``n_bins`` equal bins of ``coord`` in [0, 1): [n_bins, C]
+    (NaN-free: an empty bin gets 0 and is not expected with ~N / n_bins >> 1 discs per bin)."""
+    b = np.minimum((np.mod(coord, 1.0) * n_bins).astype(np.int64), n_bins - 1)
+    cnt = np.bincount(b, minlength=n_bins).astype(np.float64)
+    out = np.stack([np.bincount(b, u[:, c], minlength=n_bins) for c in range(u.shape[1])], axis=1)
+    return out / np.maximum(cnt, 1.0)[:, None]
+
+
+def threshold(m_max: int, n_windows: int, alpha: float = ALPHA) -> float:
+    """The ``1 - alpha / n_windows`` quantile of Beta(1, m_max - 1)."""
+    return float(1.0 - (alpha / max(1, n_windows)) ** (1.0 / (m_max - 1)))
+
+
+class Homogeneity(Analysis):
+    """Mean non-affine velocity profiles per strain window and the localization index.
+
+    Parameters: ``window`` (strain per window), ``n_bins`` (profile bins; ``M = n_bins / 2``
+    modes), ``alpha`` (false-alarm probability of the whole run), ``nonaffine``, ``steady``.
+    Results: ``windows`` [W, 2] (strain ranges), ``index`` [W], ``amplitude`` [W] (``2 |a_1|``,
+    gdot D), ``variance_share`` [W], ``profiles_y`` [W, n_bins, 2] and ``profiles_x``
+    [W, n_bins, 2] (gdot D), ``bin_centres`` (fraction of the cell height / length),
+    ``threshold``, ``flagged`` [W] bool, ``flagged_ranges`` (merged strain ranges),
+    ``localization`` (Estimate: mean index), ``reason``.
+    """
+
+    def __init__(self, window: float = 0.5, n_bins: int = 16, alpha: float = ALPHA,
+                 nonaffine: Any = None, steady: Any = None):
+        if n_bins < 4 or n_bins % 2:
+            raise ValueError("n_bins must be even and >= 4")
+        if not window > 0:
+            raise ValueError("window must be > 0")
+        self.window, self.n_bins, self.alpha = float(window), int(n_bins), float(alpha)
+        self.nonaffine, self.steady = nonaffine, steady
+
+    def compute(self, traj: Trajectory) -> "Homogeneity":
+        na = resolve_nonaffine(self.nonaffine, traj, self.steady)
+        self._reason: Optional[str] = na.steady_state.reason
+        frames, strain = na.frames, na.strain
+        m_max = self.n_bins // 2
+        d = mean_diameter(traj)
+        starts: list[int] = []
+        if self._reason is None and frames.size >= 2:
+            span = float(strain[-1] - strain[0])
+            n_w = int(np.floor(span / self.window + 1e-9))
+            for w in range(n_w):
+                starts.append(int(np.argmin(np.abs(strain - (strain[0] + w * self.window)))))
+            if n_w == 0:
+                self._reason = (f"not computed: the steady state spans {span:.3g} strain, less "
+                                f"than one window of {self.window:g}")
+        elif self._reason is None:
+            self._reason = "not computed: fewer than 2 steady-state frames"
+        W = len(starts)
+        self._windows = np.zeros((W, 2))
+        self._index = np.zeros(W)
+        self._amp = np.zeros(W)
+        self._share = np.zeros(W)
+        self._py = np.zeros((W, self.n_bins, 2))
+        self._px = np.zeros((W, self.n_bins, 2))
+        ds = na.displacement
+        for w, i0 in enumerate(starts):
+            i1 = int(np.argmin(np.abs(strain - (strain[i0] + self.window))))
+            dt = float(strain[i1] - strain[i0])
+            u = (ds[i1] - ds[i0]) / dt                       # gdot D
+            k = int(frames[i0])
+            x = np.asarray(traj.position(k), dtype=np.float64) / d
+            s = x @ np.linalg.inv(traj.box[k] / d).T
+            y, xf = np.mod(s[:, 1], 1.0), np.mod(s[:, 0], 1.0)
+            a = profile_modes(y, u[:, 0], m_max)
+            p = np.abs(a) ** 2
+            var = float(np.var(u[:, 0]))
+            self._windows[w] = (strain[i0], strain[i1])
+            self._index[w] = float(p[0] / p.sum()) if p.sum() > 0 else 0.0
+            self._amp[w] = 2.0 * float(np.abs(a[0]))
+            self._share[w] = 2.0 * float(p[0]) / var if var > 0 else 0.0
+            self._py[w] = binned_profile(y, u, self.n_bins)
+            self._px[w] = binned_profile(xf, u, self.n_bins)
+        self._threshold = threshold(m_max, W, self.alpha) if W else float("nan")
+        self._flagged = self._index > self._threshold if W else np.zeros(0, bool)
+        return self._done()
+
+    # -- results ---------------------------------------------------------------------------------
+    @result
+    def windows(self) -> np.ndarray:
+        return self._windows
+
+    @result
+    def index(self) -> np.ndarray:
+        return self._index
+
+    @result
+    def amplitude(self) -> np.ndarray:
+        return self._amp
+
+    @result
+    def variance_share(self) -> np.ndarray:
+        return self._share
+
+    @result
+    def profiles_y(self) -> np.ndarray:
+        return self._py
+
+    @result
+    def profiles_x(self) -> np.ndarray:
+        return self._px
+
+    @result
+    def bin_centres(self) -> np.ndarray:
+        return (np.arange(self.n_bins) + 0.5) / self.n_bins
+
+    @result
+    def threshold(self) -> float:
+        return self._threshold
+
+    @result
+    def flagged(self) -> np.ndarray:
+        return self._flagged
+
+    @result
+    def flagged_ranges(self) -> list[list[float]]:
+        out: list[list[float]] = []
+        for (a, b), f in zip(self._windows, self._flagged):
+            if not f:
+                continue
+            if out and abs(out[-1][1] - a) < 1e-9:
+                out[-1][1] = float(b)
+            else:
+                out.append([float(a), float(b)])
+        return out
+
+    @result
+    def reason(self) -> Optional[str]:
+        return self._reason
+
+    @result
+    def localization(self) -> Estimate:
+        W = self._index.size
+        if self._reason is not None or W == 0:
+            return Estimate.missing(self._reason or "not computed: no window")
+        se = float(np.std(self._index, ddof=1) / np.sqrt(W)) if W >= 2 else None
+        return Estimate(float(np.mean(self._index)), se, n_blocks=W, n_samples=W,
+                        block_strain=self.window, method="scatter over independent strain windows",
+                        reason=None if se is not None else "one window: no standard error")
+
+    def to_dict(self) -> dict:
+        """The ``homogeneity`` entry of ``summary.json`` (observables)."""
+        est = self.localization
+        d = est.to_dict()
+        d.update({"flagged": bool(np.any(self._flagged)), "flagged_strain_ranges": self.flagged_ranges,
+                  "threshold": self._threshold, "alpha": self.alpha, "window_strain": self.window,
+                  "n_windows": int(self._index.size), "n_modes": self.n_bins // 2,
+                  "null": "Beta(1, M-1): heights independent of the velocities (homogeneous)",
+                  "definition": "share of the energy of the mean u_x(y) non-affine velocity profile "
+                                "in the lowest mode across the flow, per strain window",
+                  "per_window": [{"strain": [float(a), float(b)], "index": float(i),
+                                  "amplitude": float(am), "variance_share": float(sh),
+                                  "flagged": bool(f)}
+                                 for (a, b), i, am, sh, f in zip(self._windows, self._index,
+                                                                 self._amp, self._share,
+                                                                 self._flagged)]})
+        return d
+
+    def curve(self) -> dict:
+        """The ``homogeneity`` entry of ``summary.json`` (curves): profiles per window."""
+        out = {"y": self.bin_centres, "x": self.bin_centres, "unit_u": "gdot D",
+               "coordinate": "fraction of the cell height (y) / length along the flow (x)",
+               "windows": [[float(a), float(b)] for a, b in self._windows],
+               "u_x_of_y": self._py[:, :, 0], "u_y_of_y": self._py[:, :, 1],
+               "u_x_of_x": self._px[:, :, 0], "u_y_of_x": self._px[:, :, 1],
+               "flagged": self._flagged}
+        if self._reason:
+            out["reason"] = self._reason
+        return out
+
+    def plot(self, ax: Any = None) -> Any:
+        ax = self._axes(ax)
+        yc = self.bin_centres
+        for w in range(self._index.size):
+            ax.plot(self._py[w, :, 0], yc, "-" if self._flagged[w] else ":", lw=0.8,
+                    label=f"{self._windows[w, 0]:.2f}-{self._windows[w, 1]:.2f}")
+        ax.set_xlabel(r"$\langle u_x \rangle (y)$ $(\dot\gamma D)$")
+        ax.set_ylabel("y / cell height")
+        return ax

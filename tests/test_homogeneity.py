@@ -1,0 +1,76 @@
+"""The homogeneity check on synthetic sheared trajectories: an imposed band is flagged, a
+homogeneous flow is not, and a run too short for one window says why."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from harness.observables import Homogeneity, NonAffineDisplacement
+from harness.observables.homogeneity import profile_modes, threshold
+from harness.observables.synthetic import jittered_packing, write_synthetic
+from harness.trajectory import Trajectory
+
+N, FRAMES, INTERVAL = 800, 101, 0.02            # strain 2: four windows of 0.5
+
+
+def _file(tmp_path, band_amplitude, seed=1, frames=FRAMES, band_from=0.0):
+    """Random-walk non-affine increments (0.05 D per frame, rms) plus, from strain
+    ``band_from``, a mean profile u_x(y) = A sin(2 pi y / height) (gdot D), the lowest mode."""
+    rng = np.random.default_rng(seed)
+    radius, s0, l0, h0 = jittered_packing(rng, N)
+
+    def band(k, x, cell):
+        out = np.zeros_like(x)
+        if k * INTERVAL >= band_from - 1e-12:
+            y = (x @ np.linalg.inv(cell).T)[:, 1]
+            out[:, 0] = band_amplitude * np.sin(2 * np.pi * y) * INTERVAL
+        return out
+
+    return write_synthetic(tmp_path / f"band_{band_amplitude}_{band_from}.h5", radius=radius, s0=s0,
+                           l0=l0, h0=h0, n_frames=frames, interval=INTERVAL, tilt0=0.1,
+                           increments=lambda k: 0.05 * rng.normal(size=(N, 2)),
+                           increments_at=band)
+
+
+def test_threshold_is_the_null_quantile():
+    """Monte Carlo of the null: heights independent of the velocities."""
+    rng = np.random.default_rng(0)
+    m = 8
+    idx = []
+    for _ in range(4000):
+        a = np.abs(profile_modes(rng.uniform(size=300), rng.normal(size=300), m)) ** 2
+        idx.append(a[0] / a.sum())
+    idx = np.asarray(idx)
+    t = threshold(m, 1, alpha=0.05)
+    assert np.mean(idx > t) == pytest.approx(0.05, abs=0.012)
+    assert np.mean(idx) == pytest.approx(1 / m, abs=0.01)
+
+
+def test_band_is_flagged_and_homogeneous_flow_is_not(tmp_path):
+    with Trajectory(_file(tmp_path, 0.0)) as traj:
+        hom = Homogeneity(nonaffine=NonAffineDisplacement(steady=0.0)).compute(traj)
+    with Trajectory(_file(tmp_path, 0.3, band_from=1.0)) as traj:
+        band = Homogeneity(nonaffine=NonAffineDisplacement(steady=0.0)).compute(traj)
+    print("homogeneous index", np.round(hom.index, 3), "threshold", round(hom.threshold, 3))
+    print("band index", np.round(band.index, 3), "ranges", band.flagged_ranges,
+          "amplitude", np.round(band.amplitude, 3))
+    assert hom.windows.shape == (4, 2) and not np.any(hom.flagged)
+    assert hom.to_dict()["flagged"] is False and hom.flagged_ranges == []
+    # the band starts at strain 1: windows [1, 1.5] and [1.5, 2] flagged, merged into one range
+    assert band.flagged.tolist() == [False, False, True, True]
+    assert band.flagged_ranges == [[pytest.approx(1.0), pytest.approx(2.0)]]
+    assert band.amplitude[2:] == pytest.approx(0.3, abs=0.1)       # 2|a_1| noise ~0.025
+    # the profile u_x(y) shows the band: + in the lower half, - in the upper
+    py = band.profiles_y[3, :, 0]
+    assert py[:8].mean() > 0.1 and py[8:].mean() < -0.1
+    loc = band.localization
+    assert loc.value == pytest.approx(np.mean(band.index)) and loc.stderr > 0
+    d = band.to_dict()
+    assert d["flagged"] is True and len(d["per_window"]) == 4
+
+
+def test_too_short_a_run_is_not_computed(tmp_path):
+    with Trajectory(_file(tmp_path, 0.0, frames=11)) as traj:
+        h = Homogeneity(nonaffine=NonAffineDisplacement(steady=0.0)).compute(traj)
+    d = h.to_dict()
+    assert d["value"] is None and "not computed" in d["reason"] and d["flagged"] is False
