@@ -13,10 +13,13 @@ computed, ``{"value": null, "stderr": null, "reason": "..."}``; no NaN anywhere)
                                         block_strain, ci95, n_samples},
         "flatness":                    {tau: [..], x: [..], y: [..], x_stderr, y_stderr, ...},
         "flatness_short", "flatness_long": {value, stderr, tau, x, y, ...},
-        "spectral_exponent":           {value, stderr, k_min, k_max, components: {...}},
+        "spectral_exponent":           {value, stderr, k_min, k_max, components: {...},
+                                        without_lowest_mode, variants: {step | tau=..: {...}}},
+        "homogeneity":                 {value, stderr, flagged, flagged_strain_ranges,
+                                        threshold, per_window: [..]},
         "diffusion_exponent",
         "diffusion_exponent_single":   {value, stderr, tau_min, tau_max, x: {..}, y: {..}}},
-     "curves": {"contact_number_histogram", "spectrum", "pair_dispersion",
+     "curves": {"contact_number_histogram", "spectrum", "homogeneity", "pair_dispersion",
                 "single_dispersion", "pdf": {"short", "long"},
                 "snapshot", "particle_path"  (report Figs. 1 and 5: harness.observables.figure_data)},
      "notes": [..]}
@@ -89,6 +92,7 @@ def analyse_trajectory(traj, settings: Optional[AnalysisSettings] = None,
     from harness.observables import (NonAffineDisplacement, PackingStructure, PairDispersion,
                                      SingleParticleDispersion, SteadyState, StressRatio,
                                      TracerVelocities, VelocitySpectrum, reconstruction_error)
+    from harness.observables.homogeneity import Homogeneity
     from harness.observables.frames import mean_diameter
 
     a = settings or AnalysisSettings()
@@ -123,9 +127,17 @@ def analyse_trajectory(traj, settings: Optional[AnalysisSettings] = None,
     single = SingleParticleDispersion(a.tau_min, a.tau_max, a.n_tau, fit_lo, fit_hi, nb,
                                       nonaffine=na, tracers=tracers).compute(traj)
     clock.lap("single_dispersion")
-    spectrum = VelocitySpectrum(a.spectrum_grid, a.spectrum_k_min, a.spectrum_k_max,
-                                n_blocks=nb, steady=steady).compute(traj)
+    spectrum = VelocitySpectrum(k_min=a.spectrum_k_min, k_max=a.spectrum_k_max,
+                                taus=tuple(a.spectrum_taus), n_blocks=nb, steady=steady,
+                                nonaffine=na).compute(traj)
     clock.lap("spectrum")
+    homog = Homogeneity(window=a.homogeneity_window, n_bins=a.homogeneity_bins,
+                        nonaffine=na).compute(traj)
+    clock.lap("homogeneity")
+    if homog.flagged_ranges:
+        notes.append("homogeneity: the mean non-affine velocity profile u_x(y) is localized "
+                     "(index above the homogeneous-flow threshold) over strain "
+                     + ", ".join(f"{lo:.3g}-{hi:.3g}" for lo, hi in homog.flagged_ranges))
 
     fl = tracers.flatness
     fse = tracers.flatness_stderr
@@ -139,8 +151,22 @@ def analyse_trajectory(traj, settings: Optional[AnalysisSettings] = None,
     spec_beta.setdefault("k_min", spectrum.beta.extra.get("k_min"))
     spec_beta.setdefault("k_max", a.spectrum_k_max)
     spec_beta["components"] = {k: _short(v) for k, v in spectrum.betas.items()}
-    spec_beta["grid_shape"] = list(spectrum.grid_shape)
+    spec_beta["definition"] = ("one-step fluctuating velocities, 1D sections along the flow, x and "
+                               "y spectra averaged, fit [D/L, k_max] with the lowest mode (the "
+                               "paper's Fig. 4); direct Fourier sum over the discs, sampling "
+                               "leakage removed")
+    spec_beta["window_modes"] = list(spectrum.window_modes)
     spec_beta["n_frames"] = spectrum.n_frames
+    # every field (one step, tracer windows) with and without the lowest mode
+    variants = {}
+    for lab, per in spectrum.variants.items():
+        variants[lab] = {var: {k: _short(v) for k, v in d.items()} for var, d in per.items()}
+    for lab, why in spectrum.field_reasons.items():
+        variants.setdefault(lab, {})["reason"] = why
+    spec_beta["variants"] = variants
+    wl = spectrum.variants.get("step", {}).get("without_lowest_mode", {})
+    if "along" in wl:
+        spec_beta["without_lowest_mode"] = _short(wl["along"])
 
     def alpha_dict(disp) -> dict:
         d = disp.alpha.to_dict()
@@ -162,6 +188,7 @@ def analyse_trajectory(traj, settings: Optional[AnalysisSettings] = None,
         "spectral_exponent": spec_beta,
         "diffusion_exponent": alpha_dict(pairs),
         "diffusion_exponent_single": alpha_dict(single),
+        "homogeneity": homog.to_dict(),
     }
     step = _est_dict(step_flat.flatness)
     step.update({"tau": step_flat.tau, "x": step_flat.flatness_x.value, "y": step_flat.flatness_y.value,
@@ -194,7 +221,12 @@ def analyse_trajectory(traj, settings: Optional[AnalysisSettings] = None,
     curves = {
         "contact_number_histogram": {"n": n_hist, "fraction": p_hist},
         "spectrum": {"k_along": spectrum.k_along, "k_across": spectrum.k_across, **E,
-                     "unit_k": "1/D", "unit_E": "(gdot D)^2 D"},
+                     "unit_k": "1/D", "unit_E": "(gdot D)^2 D",
+                     "fields": {lab: {"k_along": f["k_along"], "k_across": f["k_across"],
+                                      "along": f["E"].get("along"), "across": f["E"].get("across"),
+                                      "tau": f["tau"], "n_frames": f["n_frames"]}
+                                for lab, f in spectrum.spectra.items() if lab != "step"}},
+        "homogeneity": homog.curve(),
         "pair_dispersion": {**disp_curve(pairs), "mean_pairs_per_origin": pairs.n_pairs},
         "single_dispersion": disp_curve(single),
         "pdf": {"short": pdf_at(a.flatness_short_tau), "long": pdf_at(a.flatness_long_tau)},

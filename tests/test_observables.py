@@ -334,90 +334,7 @@ def test_irregular_last_frame_is_dropped():
     assert (a, b) == (0, 50) and step == pytest.approx(0.01)
 
 
-# -------------------------------------------------------------------------------------- spectrum
-def _product_field(rng, n, beta):
-    """Gaussian random field on an n x n grid with E(m0, m1) ~ |m0|^-beta |m1|^-beta: every 1D
-    section, along either axis, has the spectrum |m|^-beta exactly (in expectation)."""
-    m = np.abs(np.fft.fftfreq(n, 1.0 / n))
-    g = np.where(m > 0, np.maximum(m, 1) ** -beta, 0.0)
-    amp = np.sqrt(np.outer(g, g))
-    c = (rng.normal(size=(n, n)) + 1j * rng.normal(size=(n, n))) * amp
-    return np.real(np.fft.ifft2(c)) * n
-
-
-def _grid_aligned_spectrum_file(path, beta, n=64, frames=40, seed=0):
-    """Discs (r = 1/2, D = 1) on the nodes of the analysis grid (spacing 0.5 D) of a cell sheared
-    through flips; each frame's fluctuating velocity is an independent random field in that
-    frame's (flipped) cell basis, or white noise for beta = None."""
-    rng = np.random.default_rng(seed)
-    l = n * 0.5
-    i, j = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
-    s0 = np.stack([i.ravel() / n, j.ravel() / n], axis=1)
-
-    def fluct(k, x, cell):
-        s = np.mod(x @ np.linalg.inv(flip(cell)).T, 1.0)
-        ij = np.mod(np.round(s * n).astype(int), n)
-        out = np.empty((x.shape[0], 2))
-        for comp in range(2):
-            f = rng.normal(size=(n, n)) if beta is None else _product_field(rng, n, beta)
-            out[:, comp] = f[ij[:, 0], ij[:, 1]]
-        return out
-
-    return write_synthetic(path, radius=np.full(n * n, 0.5), s0=s0, l0=l, h0=l, n_frames=frames,
-                           interval=0.05, tilt0=0.2, fluctuation=fluct)
-
-
-@pytest.mark.parametrize("beta", [1.25, 2.0, None])
-def test_spectrum_recovers_known_exponent(tmp_path, beta):
-    path = _grid_aligned_spectrum_file(tmp_path / "field.h5", beta, frames=100)
-    with Trajectory(path) as traj:
-        assert np.count_nonzero(np.abs(np.diff(traj.box[:, 0, 1])) > 10) >= 1   # flips inside
-        vs = VelocitySpectrum(grid=0.5, steady=0.0).compute(traj)
-    want = 0.0 if beta is None else beta
-    b = vs.betas
-    print(f"beta {want}: along {b['along'].value:.4f} +- {b['along'].stderr:.4f}, "
-          f"across {b['across'].value:.4f} +- {b['across'].stderr:.4f}, grid {vs.grid_shape}")
-    assert vs.grid_shape == (64, 64)
-    assert vs.k_along[0] == pytest.approx(1 / 32) and vs.beta.extra["k_max"] == 0.5
-    for key in ("along", "across", "along_x", "along_y"):
-        assert abs(b[key].value - want) < 0.05, key
-        assert b[key].stderr < 0.05 / 2, key
-
-
-def test_spectrum_normalisation_gives_the_variance(tmp_path):
-    """sum_k E(k) dk over all modes = the variance of the gridded field (white noise, var 1),
-    up to the m = 0 and Nyquist modes that the one-sided sum leaves out (2/64 of it)."""
-    path = _grid_aligned_spectrum_file(tmp_path / "white.h5", None, frames=10)
-    with Trajectory(path) as traj:
-        vs = VelocitySpectrum(grid=0.5, steady=0.0).compute(traj)
-    dk = vs.k_along[0]
-    total = np.sum(vs.E["along_x"]) * dk
-    assert total == pytest.approx(1.0 - 2 / 64, rel=0.03)
-
-
-def test_spectrum_of_white_noise_on_a_disordered_packing(tmp_path):
-    """Measurement, not a known answer: i.i.d. disc velocities on a jittered dense packing
-    (polydisperse, ~1 disc per D^2). The nearest-disc field is a random mosaic of ~1 D cells, so
-    E(k) is flat where k D << 1 and rolls off near k = 0.5. The exponent over [D/L, 0.1] is 0
-    to 0.05; the full-range fit [D/L, 0.5] is reported (positive: the roll-off)."""
-    rng = np.random.default_rng(3)
-    nx = 60
-    ny = int(nx / (math.sqrt(3) / 2))
-    i, j = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
-    s0 = np.stack([(i + 0.5 * (j % 2)).ravel() / nx, j.ravel() / ny], axis=1)
-    s0 = s0 + rng.uniform(-0.25, 0.25, s0.shape) * [1 / nx, 1 / ny]
-    n = s0.shape[0]
-    radius = rng.uniform(0.25, 0.75, n) * 0.95          # D = 0.95: phi ~ 0.8, ~1.1 D apart
-    path = write_synthetic(tmp_path / "disorder.h5", radius=radius, s0=s0, l0=nx * 1.05,
-                           h0=ny * 1.05 * math.sqrt(3) / 2, n_frames=12, interval=0.05,
-                           fluctuation=lambda k, x, c: rng.normal(size=x.shape))
-    with Trajectory(path) as traj:
-        low = VelocitySpectrum(grid=0.5, k_max=0.1, steady=0.0).compute(traj)
-        full = VelocitySpectrum(grid=0.5, steady=0.0).compute(traj)
-    print(f"white noise on disordered discs: beta[D/L, 0.1] = {low.beta.value:.3f} +- "
-          f"{low.beta.stderr:.3f}; beta[D/L, 0.5] = {full.beta.value:.3f} +- {full.beta.stderr:.3f}")
-    assert abs(low.beta.value) < 0.05
-    assert full.beta.value > low.beta.value
+# spectrum: tests/test_spectrum.py; homogeneity: tests/test_homogeneity.py
 
 
 # ------------------------------------------------------------------------------ API and summary
@@ -480,7 +397,14 @@ def test_summary_layout_and_json(tmp_path):
                 "flatness_short", "flatness_long", "spectral_exponent", "diffusion_exponent",
                 "diffusion_exponent_single"):
         assert isinstance(o[key]["value"], float) and isinstance(o[key]["stderr"], float), key
-    assert set(o["spectral_exponent"]) >= {"k_min", "k_max"}
+    assert set(o["spectral_exponent"]) >= {"k_min", "k_max", "variants", "without_lowest_mode"}
+    # tracer windows of the spectrum: 1e-3 is below this run's frame interval (0.005): a reason
+    assert "not computed" in o["spectral_exponent"]["variants"]["tau=0.001"]["reason"]
+    assert isinstance(o["spectral_exponent"]["variants"]["tau=0.1"]["with_lowest_mode"]["along"]["value"], float)
+    h = o["homogeneity"]
+    assert isinstance(h["value"], float) and h["flagged"] is False and h["n_windows"] == 1
+    assert h["stderr"] is None and "one window" in h["stderr_reason"]
+    assert len(d["curves"]["homogeneity"]["u_x_of_y"][0]) == 16
     assert set(o["diffusion_exponent"]) >= {"tau_min", "tau_max"}
     assert len(o["flatness"]["tau"]) == len(o["flatness"]["x"]) == len(o["flatness"]["y"]) >= 5
     assert o["flatness_long"]["tau"] == pytest.approx(0.2)
