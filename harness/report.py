@@ -540,10 +540,28 @@ def fig_flatness(summaries: dict) -> Fig:
     return _finish(f, fig)
 
 
+def _spectrum_variant_lines(engine: str, beta: dict) -> list[str]:
+    """β of every analysed field (one step, tracer windows), with and without the lowest mode."""
+    out = []
+    for lab, per in (beta.get("variants") or {}).items():
+        if per.get("reason"):
+            out.append(f"{_label(engine)}, {lab}: {per['reason']}")
+            continue
+        parts = []
+        for var, name in (("with_lowest_mode", "with k = D/L"), ("without_lowest_mode", "without")):
+            d = (per.get(var) or {}).get("along") or {}
+            c = (per.get(var) or {}).get("across") or {}
+            parts.append(f"{name}: along {fmt_pm(d.get('value'), d.get('stderr'))}, across "
+                         f"{fmt_pm(c.get('value'), c.get('stderr'))}")
+        out.append(f"{_label(engine)}, {lab}: β " + "; ".join(parts))
+    return out
+
+
 def fig_spectrum(summaries: dict) -> Fig:
     f = Fig("fig-4", "Fig. 4", "Figure 4 — power spectrum E(k) of the fluctuating velocity",
-            "One-step fluctuating velocity field interpolated on a grid, 1D spectra of its x and y "
-            "components along the flow, averaged over steady-state frames (k in 1/D). Thick lines: "
+            "One-step fluctuating velocities of the discs, 1D spectra of their x and y components "
+            "along the flow (a direct Fourier sum over the discs, the sampling leakage removed), "
+            "averaged over steady-state frames (k in 1/D). Thick lines: "
             "the fitted k^(−β) over the shaded fit range; black dashed: the paper's β = 1.24 (its "
             "slope, shifted up to stay legible).")
     fig, (ax,) = _new_figure(6.4, 4.5)
@@ -584,6 +602,7 @@ def fig_spectrum(summaries: dict) -> Fig:
                 lines.append(f"{_label(e)}: β along = {fmt_pm(beta['value'], beta.get('stderr'))} over "
                              f"k ∈ [{fmt(kmin, 3)}, {fmt(kmax, 3)}]; across = "
                              f"{fmt_pm(across.get('value'), across.get('stderr'))}")
+                lines += _spectrum_variant_lines(e, beta)
         elif beta.get("reason"):
             lines.append(f"{_label(e)}: β not computed: {beta['reason']}")
     if not drawn:
@@ -803,6 +822,65 @@ def _trajectory_extras(cf: CaseFiles) -> dict:
     return extra
 
 
+def localization_warnings(summaries: dict) -> list[str]:
+    """One line per engine whose run the homogeneity check flagged (``observables.homogeneity``)."""
+    out = []
+    for e, s in summaries.items():
+        h = _obs(s, "homogeneity")
+        if h.get("flagged"):
+            ranges = ", ".join(f"{fmt(a, 3)}–{fmt(b, 3)}" for a, b in h.get("flagged_strain_ranges") or [])
+            out.append(f"{_label(e)}: the flow is localized (a mean u_x(y) profile, a shear band) over "
+                       f"strain {ranges}: the localization index exceeds the homogeneous-flow "
+                       f"threshold {fmt(h.get('threshold'), 3)}; observables over these strains are "
+                       f"not those of a homogeneous flow (see the homogeneity figure).")
+    return out
+
+
+def fig_homogeneity(summaries: dict) -> Fig:
+    f = Fig("fig-homogeneity", "Homogeneity", "Homogeneity — mean non-affine velocity profiles u_x(y)",
+            "Per strain window: the mean non-affine velocity u_x of the discs (gdot D) in bins across "
+            "the flow (y as a fraction of the cell height); solid: windows flagged as localized (the "
+            "share of the profile's energy in its lowest mode above the threshold of a homogeneous "
+            "flow with the same N), dotted: not flagged. A homogeneous flow gives flat profiles at "
+            "the noise level; a shear band a sinusoid-like profile.")
+    engines = [e for e in summaries if _arr(_curve(summaries[e], "homogeneity"), "y") is not None]
+    for e, s in summaries.items():
+        if e not in engines:
+            f.missing.append(_reason(e, _curve(s, "homogeneity") or _obs(s, "homogeneity"),
+                                     "no homogeneity profiles"))
+    if not engines:
+        if not summaries:
+            f.missing.append("no engine summary.json for this case")
+        return f
+    fig, axes = _new_figure(3.4 * len(engines), 4.0, ncols=len(engines))
+    for ax, e in zip(axes, engines):
+        d = _curve(summaries[e], "homogeneity")
+        h = _obs(summaries[e], "homogeneity")
+        y = _arr(d, "y")
+        prof = d.get("u_x_of_y") or []
+        flags = d.get("flagged") or [False] * len(prof)
+        wins = d.get("windows") or [[None, None]] * len(prof)
+        for j, (p, fl, w) in enumerate(zip(prof, flags, wins)):
+            col = matplotlib_colour(j, len(prof))
+            ax.plot(np.array([np.nan if v is None else v for v in p], float), y, "-" if fl else ":",
+                    lw=1.6 if fl else 0.9, color=col, label=f"{fmt(w[0], 3)}–{fmt(w[1], 3)}")
+        ax.axvline(0.0, color="0.6", lw=0.6)
+        ax.set_xlabel(r"$\langle u_x \rangle$ $(\dot\gamma D)$")
+        ax.set_ylabel("y / cell height")
+        ax.set_title(f"{_label(e)}: index {fmt_pm(h.get('value'), h.get('stderr'))}", fontsize=8)
+        if len(prof) <= 12:
+            ax.legend(fontsize=6, title="strain", title_fontsize=6)
+        if h.get("value") is None and h.get("reason"):
+            f.notes.append(f"{_label(e)}: {h['reason']}")
+    return _finish(f, fig)
+
+
+def matplotlib_colour(j: int, n: int) -> tuple:
+    from matplotlib import colormaps
+
+    return colormaps["viridis"](j / max(1, n - 1) * 0.9)
+
+
 def case_figures(cf: CaseFiles) -> list[Fig]:
     """The report's figures for one case, in page order."""
     import matplotlib
@@ -810,7 +888,8 @@ def case_figures(cf: CaseFiles) -> list[Fig]:
     extra = _trajectory_extras(cf)
     with matplotlib.rc_context({"font.size": 9, "axes.titlesize": 9, "legend.framealpha": 0.85}):
         figs = [fig_snapshot(cf.summaries, extra), fig_pdfs(cf.summaries), fig_flatness(cf.summaries),
-                fig_spectrum(cf.summaries), fig_path(cf.summaries, extra), fig_dispersion(cf.summaries)]
+                fig_spectrum(cf.summaries), fig_path(cf.summaries, extra), fig_dispersion(cf.summaries),
+                fig_homogeneity(cf.summaries)]
         div = fig_divergence(cf.divergence)
     if div is not None:
         figs.append(div)
@@ -1019,6 +1098,7 @@ def render_case_report(cf: CaseFiles, index_href: str = "../index.html") -> tupl
         "paper_statements": paper_statements,
         "legend": legend, "bench": bench_block(cf.bench), "runs": runs_table(cf),
         "analysis": analysis_table(cf), "notes": notes,
+        "localization_warnings": localization_warnings(cf.summaries),
         "problems": cf.problems + ([findings_problem] if findings_problem else []),
         "prov": {"generated": _now(), "case": prov_case, "case_text": text,
                  "case_text_reason": source, "software": software_provenance()},

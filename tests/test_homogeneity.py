@@ -74,3 +74,27 @@ def test_too_short_a_run_is_not_computed(tmp_path):
         h = Homogeneity(nonaffine=NonAffineDisplacement(steady=0.0)).compute(traj)
     d = h.to_dict()
     assert d["value"] is None and "not computed" in d["reason"] and d["flagged"] is False
+
+
+def test_report_warns_about_a_localized_run(tmp_path):
+    """Through the real analysis and report: a banded run gets the warning banner with its strain
+    range and the profile figure; the homogeneous one gets the figure and no banner."""
+    from harness.atomic import write_json_atomic
+    from harness.case import Analysis
+    from harness.report import write_case_report
+    from harness.summary import _clean, analyse_trajectory
+
+    pages = {}
+    for name, amp in (("banded", 0.3), ("homogeneous", 0.0)):
+        with Trajectory(_file(tmp_path, amp, band_from=1.0)) as traj:
+            body = analyse_trajectory(traj, Analysis(steady_state_strain=0.0, tau_max=0.5, n_tau=6))
+        s = _clean({"schema": "harness.summary/1", "case": name, "engine": "reference",
+                    "engine_version": "test", "n_particles": N, "steps": 1000, "strain": 2.0,
+                    "wall_time_s": 1.0, "ns_per_particle_step": 1.0, **body})
+        assert s["observables"]["homogeneity"]["flagged"] is (amp > 0)
+        write_json_atomic(tmp_path / "out" / name / "reference" / "summary.json", s)
+        pages[name] = write_case_report(tmp_path / "out", name).read_text()
+    assert 'id="localization-warning-1"' in pages["banded"]
+    assert "strain 1–2" in pages["banded"]
+    assert 'id="fig-homogeneity"' in pages["banded"] and 'id="fig-homogeneity"' in pages["homogeneous"]
+    assert "localization-warning" not in pages["homogeneous"]
