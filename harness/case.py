@@ -255,15 +255,6 @@ class Analysis(_Model):
                          "(kept so that older case files stay valid) [mean diameters].")
     spectrum_k_min: Optional[PositiveFloat] = Field(None, description="Fit range start [1/D]; None: D/L.")
     spectrum_k_max: PositiveFloat = Field(0.5, description="Fit range end [1/D].")
-    spectrum_taus: list[PositiveFloat] = Field(
-        [1e-3, 1e-1], max_length=8,
-        description="Tracer windows whose velocity field is also Fourier analysed [strain] "
-                    "(the paper: E(k) independent of tau); one below the frame interval is "
-                    "reported as not computed.")
-    homogeneity_window: PositiveFloat = Field(
-        0.5, description="Strain per window of the homogeneity check (mean u_x(y) profiles) [-].")
-    homogeneity_bins: int = Field(16, ge=4, le=256, multiple_of=2,
-                                  description="Bins across the flow of the homogeneity profiles [-].")
     diffusion_tau_min: Optional[PositiveFloat] = Field(None, description="Fit range start [strain]; None: tau_min.")
     diffusion_tau_max: Optional[PositiveFloat] = Field(None, description="Fit range end [strain]; None: tau_max.")
     n_blocks: int = Field(8, ge=2, le=1000, description="Blocks over strain for standard errors [-].")

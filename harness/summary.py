@@ -39,6 +39,9 @@ from harness.observables.step_flatness import StepFlatness
 from harness.stats import JACKKNIFE, Estimate
 
 SCHEMA = "harness.summary/1"
+# fixed analysis windows (not case settings: a new case field changes every case hash):
+SPECTRUM_TAUS = (1e-3, 1e-1)        # tracer windows of the spectrum [strain] (paper Fig. 4: any tau)
+HOMOGENEITY_WINDOW = 0.5            # strain per window of the homogeneity check
 
 
 def _clean(obj: Any) -> Any:
@@ -128,10 +131,10 @@ def analyse_trajectory(traj, settings: Optional[AnalysisSettings] = None,
                                       nonaffine=na, tracers=tracers).compute(traj)
     clock.lap("single_dispersion")
     spectrum = VelocitySpectrum(k_min=a.spectrum_k_min, k_max=a.spectrum_k_max,
-                                taus=tuple(a.spectrum_taus), n_blocks=nb, steady=steady,
-                                nonaffine=na).compute(traj)
+                                taus=getattr(a, "spectrum_taus", SPECTRUM_TAUS), n_blocks=nb,
+                                steady=steady, nonaffine=na).compute(traj)
     clock.lap("spectrum")
-    homog = Homogeneity(window=a.homogeneity_window, n_bins=a.homogeneity_bins,
+    homog = Homogeneity(window=getattr(a, "homogeneity_window", HOMOGENEITY_WINDOW),
                         nonaffine=na).compute(traj)
     clock.lap("homogeneity")
     if homog.flagged_ranges:

@@ -211,9 +211,9 @@ def test_case_description_with_html_is_escaped(analytic_out):
 def test_full_synthetic_report_draws_every_figure(synthetic_out):
     page = (synthetic_out / SYNTHETIC / "report.html").read_text()
     status = figures_of(page)
-    assert all(status.get(i) == "ok" for i in FIGURE_IDS + ("fig-divergence",)), status
+    assert all(status.get(i) == "ok" for i in FIGURE_IDS + ("fig-divergence", "fig-homogeneity")), status
     imgs = re.findall(r'<img src="data:image/(svg\+xml|png);base64,([A-Za-z0-9+/=]+)"', page)
-    assert len(imgs) == 7 and all(len(b) > 1000 for _, b in imgs)
+    assert len(imgs) == 8 and all(len(b) > 1000 for _, b in imgs)
     # both engines are overlaid and the paper's values are drawn (legend text in the SVGs)
     import base64
 
