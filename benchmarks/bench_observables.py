@@ -2,6 +2,7 @@
 
     .venv/bin/python benchmarks/bench_observables.py [--n 4000] [--frames 2000]
         [--contacts-every 10] [--file /tmp/bench_observables_4000x2000.h5] [--stored]
+    .venv/bin/python benchmarks/bench_observables.py --spectrum-bias [--n 4000]
 
 The trajectory (generated once, in a child process, and kept at ``--file``) is a dense jittered
 hexagonal packing of polydisperse discs (D in [0.5, 1.5] mean diameters) sheared to strain 2
@@ -15,7 +16,11 @@ in every frame would multiply the file size by ~2 for no statistical gain.
 the file is like a YADE one and the non-affine displacement is reconstructed from the frames.
 
 Reported: wall time of ``harness.summary.analyse_trajectory`` (the whole analysis a summary
-runs), per stage, and the peak resident memory (``ru_maxrss``) of the analysing process.
+runs), per stage, and the peak resident memory (``ru_maxrss``) of the analysing process; beta of
+every spectrum field (the one-step velocities are uncorrelated: 0 expected).
+``--spectrum-bias``: beta of ``harness.observables.spectrum`` on known fields at the discs of the
+same packing (uncorrelated: 0; band-limited power laws: 1.0 and 1.24; a k^-1.24 that goes on
+past the disc spacing), with and without the lowest mode.
 """
 from __future__ import annotations
 
@@ -72,6 +77,43 @@ def generate(path: Path, n: int, frames: int, contacts_every: int, stored: bool)
           f"per contact frame) in {time.perf_counter() - t0:.1f} s", flush=True)
 
 
+def spectrum_bias(n: int = 4000, frames: int = 24, seed: int = 7) -> dict:
+    """beta measured on known fields, the disc velocities of a jittered dense packing (the one of
+    ``generate``) in a cell sheared through a flip: uncorrelated velocities (beta = 0), Gaussian
+    power-law fields band-limited to the fit window (beta = 1.0, 1.24) and a field whose k^-1.24
+    goes on past the window to k = 1 (power below the disc spacing: not removable)."""
+    import tempfile
+
+    from harness.observables import VelocitySpectrum
+    from harness.observables.synthetic import jittered_packing, power_law_field, write_synthetic
+    from harness.trajectory import Trajectory
+
+    rng = np.random.default_rng(seed)
+    radius, s0, l0, h0 = jittered_packing(rng, n)
+    fields = {"white (beta 0)": lambda k, x, c: rng.normal(size=x.shape),
+              "beta 1.0": lambda k, x, c: power_law_field(rng, x, c, 1.0),
+              "beta 1.24": lambda k, x, c: power_law_field(rng, x, c, 1.24),
+              "beta 1.24 to k = 1": lambda k, x, c: power_law_field(rng, x, c, 1.24, k_max=1.0)}
+    out = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, fl in fields.items():
+            path = write_synthetic(Path(tmp) / "f.h5", radius=radius, s0=s0, l0=l0, h0=h0,
+                                   n_frames=frames, interval=0.05, tilt0=0.2, fluctuation=fl)
+            t0 = time.perf_counter()
+            with Trajectory(path) as traj:
+                vs = VelocitySpectrum(steady=0.0).compute(traj)
+            dt = time.perf_counter() - t0
+            row = {"seconds": round(dt, 2), "frames": frames}
+            for var, d in vs.variants["step"].items():
+                for key in ("along", "across", "along_x", "along_y", "across_x", "across_y"):
+                    e = d[key]
+                    row[f"{var}/{key}"] = (None if e.value is None else round(e.value, 4),
+                                           None if e.stderr is None else round(e.stderr, 4))
+            out[name] = row
+            path.unlink()
+    return out
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=4000)
@@ -80,7 +122,16 @@ def main() -> int:
     ap.add_argument("--stored", action="store_true", help="also store the optional per-step fields")
     ap.add_argument("--file", type=Path, default=None)
     ap.add_argument("--generate-only", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--spectrum-bias", action="store_true",
+                    help="only the spectrum's bias on known fields (N = --n discs, 24 frames)")
     args = ap.parse_args()
+    if args.spectrum_bias:
+        for name, row in spectrum_bias(args.n).items():
+            print(f"{name:20s} {row['seconds']:6.2f} s for {row['frames']} frames")
+            for var in ("with_lowest_mode", "without_lowest_mode"):
+                print("   " + var + ": " + ", ".join(
+                    f"{k.split('/')[1]} {v[0]} +- {v[1]}" for k, v in row.items() if k.startswith(var)))
+        return 0
     path = args.file or Path(f"/tmp/bench_observables_{args.n}x{args.frames}"
                              f"{'_stored' if args.stored else ''}.h5")
     if args.generate_only:
@@ -114,8 +165,16 @@ def main() -> int:
     for k, v in timings.items():
         print(f"  {k:24s} {v:7.2f} s")
     for k in ("solid_fraction", "coordination", "flatness_short", "flatness_long",
-              "spectral_exponent", "diffusion_exponent", "diffusion_exponent_single"):
+              "spectral_exponent", "diffusion_exponent", "diffusion_exponent_single", "homogeneity"):
         print(f"  {k:26s} {o[k]['value']} +- {o[k]['stderr']}")
+    # the benchmark's one-step velocities are uncorrelated: beta = 0 of every field and variant
+    for lab, per in o["spectral_exponent"]["variants"].items():
+        if "reason" in per:
+            print(f"  spectrum {lab}: {per['reason']}")
+            continue
+        for var, d in per.items():
+            print(f"  spectrum {lab:9s} {var:20s} along {d['along']['value']} +- "
+                  f"{d['along']['stderr']}, across {d['across']['value']} +- {d['across']['stderr']}")
     json.dumps(_clean(out), allow_nan=False)
     print(json.dumps({"wall_s": round(wall, 2), "peak_rss_mib": round(rss / 1024, 1),
                       "n": n, "frames": nf, "cpu_count": os.cpu_count()}))

@@ -96,19 +96,27 @@ def fourier_window(s: np.ndarray, u: np.ndarray, mx: int, jy: int, tilt: float) 
     Returns complex [mx+1, 2 jy+1, C].
     """
     n0 = np.arange(mx + 1)
-    r = np.round(n0 * tilt)
-    th_a = 2.0 * np.pi * (np.outer(n0, s[:, 0]) + np.outer(r, s[:, 1]))      # [mx+1, N]
-    th_b = 2.0 * np.pi * np.outer(s[:, 1], np.arange(-jy, jy + 1))           # [N, 2jy+1]
+    r = np.round(n0 * tilt).astype(np.int64)
     n, nc, ma = s.shape[0], u.shape[1], mx + 1
+    # powers of exp(-2 pi i s) by cumulative products (cheaper than cos/sin of every phase)
+    kk = int(max(jy, np.max(np.abs(r)) if r.size else 0))
+    z0 = np.exp(-2j * np.pi * s[:, 0])
+    z1 = np.exp(-2j * np.pi * s[:, 1])
+    p0 = np.cumprod(np.concatenate([np.ones((n, 1)), np.repeat(z0[:, None], mx, 1)], axis=1), axis=1)
+    up = np.cumprod(np.concatenate([np.ones((n, 1)), np.repeat(z1[:, None], kk, 1)], axis=1), axis=1)
+    p1 = np.concatenate([np.conj(up[:, :0:-1]), up], axis=1)          # z1^k, k = -kk..kk
+    a = (p0 * p1[:, kk + r]).T                                          # [mx+1, N]
+    bj = p1[:, kk - jy:kk + jy + 1]                                     # [N, 2jy+1]
     # one real product for every component (complex BLAS products of this size are slow when
-    # threads are oversubscribed): rows [cos; sin] x component, columns [cos, sin]
-    ca, sa = np.cos(th_a), np.sin(th_a)
-    left = np.concatenate([np.concatenate([ca, sa]) * (u[:, k] / n) for k in range(nc)])
-    right = np.concatenate([np.cos(th_b), np.sin(th_b)], axis=1)
-    prod = (left @ right).reshape(nc, 2, ma, 2, -1)
-    # exp(-i a) exp(-i b) = (ca cb - sa sb) - i (ca sb + sa cb)
+    # threads are oversubscribed), in float32 (the sums are of N terms of size 1/N: ~1e-6
+    # relative error, far below the statistical one): rows [re; im] x component, cols [re, im]
+    ar = np.concatenate([a.real, a.imag]).astype(np.float32)
+    left = np.concatenate([ar * (u[:, k] / n).astype(np.float32) for k in range(nc)])
+    right = np.concatenate([bj.real, bj.imag], axis=1).astype(np.float32)
+    prod = (left @ right).astype(np.float64).reshape(nc, 2, ma, 2, -1)
+    # (ar + i ai)(br + i bi) = (ar br - ai bi) + i (ar bi + ai br)
     re = prod[:, 0, :, 0] - prod[:, 1, :, 1]
-    im = -(prod[:, 0, :, 1] + prod[:, 1, :, 0])
+    im = prod[:, 0, :, 1] + prod[:, 1, :, 0]
     return np.moveaxis(re + 1j * im, 0, -1)
 
 
@@ -347,7 +355,7 @@ class VelocitySpectrum(Analysis):
     """
 
     def __init__(self, k_min: Optional[float] = None, k_max: float = 0.5,
-                 taus: Sequence[float] = (), max_frames: int = 100, n_blocks: int = 8,
+                 taus: Sequence[float] = (), max_frames: int = 48, n_blocks: int = 8,
                  bins_per_decade: float = 10.0, source: str = "auto", steady: Any = None,
                  nonaffine: Any = None):
         if source not in ("auto", "stored", "frames"):
