@@ -39,16 +39,27 @@ Bias, measured and removed (``benchmarks/bench_observables.py`` prints it):
   gone).
 * A smooth field ``u(x)`` sampled at the discs: ``<|c(G)|^2> = sum_q P(q) S(G - q)``, ``P`` the
   field's spectrum and ``S(p) = |(1/N) sum_i exp(-i p x_i)|^2`` the structure factor of the disc
-  centres (``S(0) = 1``). The ``q != G`` terms add a floor ``~ var_s S(G)`` that rises with
-  ``k`` (``S`` of a dense packing grows towards its peak at ``k ~ 1/D``) and flattens the
-  spectrum: beta = 1.24 was measured as 1.00 on a jittered hexagonal packing and 0.62 on Poisson
-  points. The floor is subtracted mode by mode, ``P_c(G) = |c(G)|^2 - var_s S_frame(G)``, with
-  ``S_frame`` of the same frame (one more Fourier sum, of ``u = 1``) and the smooth variance
-  ``var_s`` from two identities of the model ``u = smooth + white``: the variance
-  ``V = var_s + var_w`` and the in-window power ``T = sum_R |c|^2 = var_s (1 + sbar) + var_w m``
-  (``sbar = sum_R S``, ``m = |R| / N``) give ``var_s = (T - m V) / (1 + sbar - m)``. Uncorrelated
-  velocities give ``var_s = 0`` (nothing subtracted), a field band-limited to ``R`` gives its
-  variance.
+  centres (``S(0) = 1``). The ``q != G`` terms leak power from the strong low-k modes into every
+  ``G``, a floor ``~ var S(G)`` that rises with ``k`` (``S`` of a dense packing grows towards
+  its peak at ``k ~ 1/D``) and flattens the spectrum: beta = 1.24 was measured as 1.00 on a
+  jittered dense packing and 0.62 on Poisson points without correction. The leakage is removed
+  by solving the linear model on the window::
+
+      <|c(G)|^2> = sum_{q in R} P(q) S(G - q) + (V - sum_R P) / N,     G in R,
+
+  ``V`` the variance of the disc velocities (so the last term is the flat floor of what is not
+  in ``R``: uncorrelated disc noise, power beyond the window), ``S`` the mean structure factor
+  of ``STRUCTURE_FRAMES`` frames on the doubled window (its expectation; exact for the pooled
+  spectrum when the field is independent of the positions). The real field gives
+  ``P(-G) = P(G)``: half the window is solved, one LU factorisation (~2000 unknowns at
+  N = 4000) for all fields and jackknife blocks. The spectrum reported is the measured one
+  less the leakage, ``P(G) + (V - sum_R P) / N``: uncorrelated velocities stay flat (beta = 0),
+  a field band-limited to ``R`` gives its own spectrum. Measured (tests/test_spectrum.py,
+  ``--spectrum-bias`` of the benchmark): |beta - beta_true| <= 0.03 for beta = 0, 1.0, 1.24 on
+  the paper's range ``[D/L, 0.5]``; without the lowest mode along x as good, across y up to
+  +0.09 (the linear k_y binning of the sheared modes).
+  The ``k_y`` of a mode is taken as ``j / c`` in the leakage model (the tilt offset of at most
+  half a mode, ``phi``, is kept only in the across-flow binning).
 * Not removable: power beyond ``R`` (wavelengths below ~2 D, shorter than the disc spacing) folds
   into a flat floor that no estimator can tell from uncorrelated disc noise with ~1 disc per D^2
   (the Nyquist limit of the discs); it is counted as such and lowers beta of a field whose power
@@ -67,9 +78,10 @@ Fit: least squares of ``log E`` on ``log k`` after averaging both logs in bins o
 1/``bins_per_decade`` decade on ``[k_min, k_max]``, ``k_min`` = ``D/l`` (the paper's range,
 with the single lowest mode) and, as a variant, the second mode (without it). Headline
 ``beta``: one-step field, along the flow, x and y spectra averaged, ``[D/L, k_max]``: the
-paper's definition. Error: block jackknife over frames (time origins) in strain; the floor
-correction is computed from the pooled block sums, inside the jackknife.
-Cost: one ``(Mx+1) x N x (2My+5)`` complex product per frame and field (~15 ms at N = 4000).
+paper's definition. Error: block jackknife over frames (time origins) in strain; the leakage
+is removed from the pooled block sums, inside the jackknife.
+Cost: one ``(Mx+1) x N x (2My+5)`` product per frame and field, ``max_frames`` (32) time origins
+per field, plus the structure factor of 4 frames and one LU factorisation.
 """
 from __future__ import annotations
 
@@ -84,7 +96,7 @@ from harness.stats import Estimate, block_edges, estimate_from_jackknife, jackkn
 from harness.trajectory import Trajectory
 
 MIN_FIT_BINS = 3
-STRUCTURE_FRAMES = 16       # frames whose disc positions give the mean structure factor
+STRUCTURE_FRAMES = 4        # frames whose disc positions give the mean structure factor
 NAMES = ("along_x", "along_y", "along", "across_x", "across_y", "across")
 
 
@@ -355,7 +367,7 @@ class VelocitySpectrum(Analysis):
     """
 
     def __init__(self, k_min: Optional[float] = None, k_max: float = 0.5,
-                 taus: Sequence[float] = (), max_frames: int = 48, n_blocks: int = 8,
+                 taus: Sequence[float] = (), max_frames: int = 32, n_blocks: int = 8,
                  bins_per_decade: float = 10.0, source: str = "auto", steady: Any = None,
                  nonaffine: Any = None):
         if source not in ("auto", "stored", "frames"):
