@@ -254,7 +254,7 @@ class _FieldSet:
         w = _across_weights(tilt, mx, jy, my + 1)
         self.wsum = w if self.wsum is None else self.wsum + w
         sh = self.shared
-        if structure:
+        if structure or not sh.get("count"):     # at least one frame, whatever was asked
             sf = structure_factor(s, tilt, 2 * mx, 2 * jy)
             sh["sum"] = sf if "sum" not in sh else sh["sum"] + sf
             sh["count"] = sh.get("count", 0) + 1
