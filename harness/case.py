@@ -264,7 +264,9 @@ class Analysis(_Model):
     flatness_long_tau: PositiveFloat = Field(0.2, description="Window of the 'flatness_long' check [strain].")
     pdf_taus: list[PositiveFloat] = Field(
         [1e-3, 1e-1], min_length=2, max_length=2, description="Windows of the two velocity pdfs (paper Fig. 2) [strain].")
-    spectrum_grid: PositiveFloat = Field(0.5, description="Grid spacing of the velocity field [mean diameters].")
+    spectrum_grid: PositiveFloat = Field(
+        0.5, description="Unused: the spectrum is a direct Fourier sum over the discs, no grid "
+                         "(kept so that older case files stay valid) [mean diameters].")
     spectrum_k_min: Optional[PositiveFloat] = Field(None, description="Fit range start [1/D]; None: D/L.")
     spectrum_k_max: PositiveFloat = Field(0.5, description="Fit range end [1/D].")
     diffusion_tau_min: Optional[PositiveFloat] = Field(None, description="Fit range start [strain]; None: tau_min.")

@@ -16,11 +16,14 @@ computed, ``{"value": null, "stderr": null, "reason": "..."}``; no NaN anywhere)
         "flatness_short", "flatness_long", "flatness_step":
                                        {value (F of v_y), stderr, tau, x, y, x_stderr, y_stderr,
                                         mean, mean_stderr, source, ...},
-        "spectral_exponent":           {value, stderr, k_min, k_max, components: {...}},
+        "spectral_exponent":           {value, stderr, k_min, k_max, components: {...},
+                                        without_lowest_mode, variants: {step | tau=..: {...}}},
+        "homogeneity":                 {value, stderr, flagged, flagged_strain_ranges,
+                                        threshold, per_window: [..]},
         "diffusion_exponent",
         "diffusion_exponent_single":   {value, stderr, tau_min, tau_max, x: {..}, y: {..},
                                         per_decade: [{tau_min, tau_max, value, stderr | reason}]}},
-     "curves": {"contact_number_histogram", "spectrum",
+     "curves": {"contact_number_histogram", "spectrum", "homogeneity",
                 "pair_dispersion", "single_dispersion": {tau, x, y, x_stderr, y_stderr, source,
                         local_slope: {tau, slope, stderr}},
                 "pdf": {"short", "long"}  (at analysis.pdf_taus),
@@ -41,6 +44,9 @@ from harness.case import Analysis as AnalysisSettings
 from harness.stats import JACKKNIFE, Estimate
 
 SCHEMA = "harness.summary/1"
+# fixed analysis windows (not case settings: a new case field changes every case hash):
+SPECTRUM_TAUS = (1e-3, 1e-1)        # tracer windows of the spectrum [strain] (paper Fig. 4: any tau)
+HOMOGENEITY_WINDOW = 0.5            # strain per window of the homogeneity check
 
 
 def _clean(obj: Any) -> Any:
@@ -94,6 +100,7 @@ def analyse_trajectory(traj, settings: Optional[AnalysisSettings] = None,
     from harness.observables import (NonAffineDisplacement, PackingStructure, PairDispersion,
                                      SingleParticleDispersion, SteadyState, StressRatio,
                                      TracerVelocities, VelocitySpectrum, reconstruction_error)
+    from harness.observables.homogeneity import Homogeneity
     from harness.observables.frames import mean_diameter
 
     a = settings or AnalysisSettings()
@@ -127,9 +134,17 @@ def analyse_trajectory(traj, settings: Optional[AnalysisSettings] = None,
     single = SingleParticleDispersion(a.tau_min, a.tau_max, a.n_tau, fit_lo, fit_hi, nb,
                                       nonaffine=na, tracers=tracers).compute(traj)
     clock.lap("single_dispersion")
-    spectrum = VelocitySpectrum(a.spectrum_grid, a.spectrum_k_min, a.spectrum_k_max,
-                                n_blocks=nb, steady=steady).compute(traj)
+    spectrum = VelocitySpectrum(k_min=a.spectrum_k_min, k_max=a.spectrum_k_max,
+                                taus=getattr(a, "spectrum_taus", SPECTRUM_TAUS), n_blocks=nb,
+                                steady=steady, nonaffine=na).compute(traj)
     clock.lap("spectrum")
+    homog = Homogeneity(window=getattr(a, "homogeneity_window", HOMOGENEITY_WINDOW),
+                        nonaffine=na).compute(traj)
+    clock.lap("homogeneity")
+    if homog.flagged_ranges:
+        notes.append("homogeneity: the mean non-affine velocity profile u_x(y) is localized "
+                     "(index above the homogeneous-flow threshold) over strain "
+                     + ", ".join(f"{lo:.3g}-{hi:.3g}" for lo, hi in homog.flagged_ranges))
 
     fl = tracers.flatness
     fse = tracers.flatness_stderr
@@ -144,8 +159,22 @@ def analyse_trajectory(traj, settings: Optional[AnalysisSettings] = None,
     spec_beta.setdefault("k_min", spectrum.beta.extra.get("k_min"))
     spec_beta.setdefault("k_max", a.spectrum_k_max)
     spec_beta["components"] = {k: _short(v) for k, v in spectrum.betas.items()}
-    spec_beta["grid_shape"] = list(spectrum.grid_shape)
+    spec_beta["definition"] = ("one-step fluctuating velocities, 1D sections along the flow, x and "
+                               "y spectra averaged, fit [D/L, k_max] with the lowest mode (the "
+                               "paper's Fig. 4); direct Fourier sum over the discs, sampling "
+                               "leakage removed")
+    spec_beta["window_modes"] = list(spectrum.window_modes)
     spec_beta["n_frames"] = spectrum.n_frames
+    # every field (one step, tracer windows) with and without the lowest mode
+    variants = {}
+    for lab, per in spectrum.variants.items():
+        variants[lab] = {var: {k: _short(v) for k, v in d.items()} for var, d in per.items()}
+    for lab, why in spectrum.field_reasons.items():
+        variants.setdefault(lab, {})["reason"] = why
+    spec_beta["variants"] = variants
+    wl = spectrum.variants.get("step", {}).get("without_lowest_mode", {})
+    if "along" in wl:
+        spec_beta["without_lowest_mode"] = _short(wl["along"])
 
     def alpha_dict(disp) -> dict:
         d = disp.alpha.to_dict()
@@ -168,6 +197,7 @@ def analyse_trajectory(traj, settings: Optional[AnalysisSettings] = None,
         "spectral_exponent": spec_beta,
         "diffusion_exponent": alpha_dict(pairs),
         "diffusion_exponent_single": alpha_dict(single),
+        "homogeneity": homog.to_dict(),
     }
     # the first point of the flatness curve: one time step (bursts' first lag, else the stored
     # one-step velocities)
@@ -203,7 +233,12 @@ def analyse_trajectory(traj, settings: Optional[AnalysisSettings] = None,
     curves = {
         "contact_number_histogram": {"n": n_hist, "fraction": p_hist},
         "spectrum": {"k_along": spectrum.k_along, "k_across": spectrum.k_across, **E,
-                     "unit_k": "1/D", "unit_E": "(gdot D)^2 D"},
+                     "unit_k": "1/D", "unit_E": "(gdot D)^2 D",
+                     "fields": {lab: {"k_along": f["k_along"], "k_across": f["k_across"],
+                                      "along": f["E"].get("along"), "across": f["E"].get("across"),
+                                      "tau": f["tau"], "n_frames": f["n_frames"]}
+                                for lab, f in spectrum.spectra.items() if lab != "step"}},
+        "homogeneity": homog.curve(),
         "pair_dispersion": {**disp_curve(pairs), "mean_pairs_per_origin": pairs.n_pairs},
         "single_dispersion": disp_curve(single),
         "pdf": {"short": pdf_at(a.pdf_taus[0]), "long": pdf_at(a.pdf_taus[1])},

@@ -24,6 +24,7 @@ are properties that raise :class:`NotComputedError` before ``compute``, ``plot(a
 :class:`VelocitySpectrum`          E(k) along/across the flow and beta
 :class:`PairDispersion`            lambda(tau) of pairs in contact, alpha, local slopes
 :class:`SingleParticleDispersion`  lambda(tau) of single particles, alpha, local slopes
+:class:`Homogeneity`               mean u_x(y) profiles per strain window, localization index
 =================================  ==========================================================
 
 :func:`reconstruction_error` measures the frame reconstruction of ``ds`` against the stored
@@ -35,9 +36,10 @@ from harness.observables._base import NotComputedError
 from harness.observables.bursts import BurstWindows
 from harness.observables.diffusion import PairDispersion, SingleParticleDispersion
 from harness.observables.frames import SteadyState, mean_diameter, unflip_cells
+from harness.observables.homogeneity import Homogeneity
 from harness.observables.nonaffine import (NonAffineDisplacement, affine_maps, frame_increments,
                                            reconstruction_error)
-from harness.observables.spectrum import VelocitySpectrum, grid_field, line_spectra
+from harness.observables.spectrum import VelocitySpectrum, fourier_window
 from harness.observables.structure import PackingStructure, StressRatio, remove_rattlers
 from harness.observables.tracers import TracerVelocities
 
@@ -45,5 +47,5 @@ __all__ = [
     "NotComputedError", "BurstWindows", "SteadyState", "PackingStructure", "StressRatio", "NonAffineDisplacement",
     "TracerVelocities", "VelocitySpectrum", "PairDispersion", "SingleParticleDispersion",
     "reconstruction_error", "unflip_cells", "mean_diameter", "affine_maps", "frame_increments",
-    "grid_field", "line_spectra", "remove_rattlers",
+    "fourier_window", "remove_rattlers", "Homogeneity",
 ]
