@@ -263,3 +263,236 @@ def loglog_slope(x: np.ndarray, y: np.ndarray) -> float:
     if den == 0.0:
         return float("nan")
     return float(np.dot(lx, ly - ly.mean()) / den)
+
+
+# ------------------------------------------------------------------- block length from the data
+#: Error method of the estimates whose block length is chosen from the data.
+AUTO_BLOCKS = ("jackknife influence of contiguous samples (frames or fine blocks of window "
+               "origins) with their integrated autocorrelation time tau_int (Sokal's automatic "
+               "window with Wolff's bias correction, the largest over blockings by 1, 2, 4, ...): se^2 = 2 tau_int var_jackknife; independent "
+               "blocks of max(2 tau_int, 2 x longest window)")
+#: Fewer independent blocks than this give no standard error (``stderr_reason`` says why).
+MIN_BLOCKS = 4
+#: Sokal's window constant: the sum of the autocorrelation stops at the first M >= c tau(M).
+SOKAL_C = 5.0
+#: Fine blocks the observables keep sums for (window origins), so that the correlation time of
+#: each estimate can be measured after the pass.
+FINE_BLOCKS = 256
+
+
+def integrated_autocorrelation_time(x: Sequence[float], c: float = SOKAL_C
+                                    ) -> tuple[float, int]:
+    """Integrated autocorrelation time ``tau_int = 1/2 + sum_{t=1}^{M} rho(t)`` [samples].
+
+    ``M``: Sokal's automatic window, the smallest ``M`` with ``M >= c tau_int(M)``; the mean-
+    subtraction bias is corrected as in Wolff (2004), ``tau (1 + (2M + 1)/n)``. A constant or
+    too short series gives (0.5, 0). Returns (tau_int, M). With ``tau_int = 1/2`` the samples are
+    uncorrelated; the variance of the mean is ``2 tau_int var(x) / n``.
+    """
+    x = np.asarray(x, dtype=np.float64)
+    x = x[np.isfinite(x)]
+    n = x.size
+    if n < 4:
+        return 0.5, 0
+    y = x - x.mean()
+    var = float(np.dot(y, y)) / n
+    if not var > 0:
+        return 0.5, 0
+    f = np.fft.rfft(y, 2 * n)
+    acf = np.fft.irfft(f * np.conj(f))[:n] / n / var
+    taus = 0.5 + np.cumsum(acf[1:])               # tau(M) for M = 1..n-1
+    m = np.arange(1, n)
+    hit = np.flatnonzero(m >= c * taus)
+    M = int(m[hit[0]]) if hit.size else n - 1
+    tau = float(taus[M - 1]) * (1.0 + (2 * M + 1) / n)
+    return max(0.5, tau), M
+
+
+#: Coarse-grained levels keep at least this many samples.
+MIN_COARSE_SAMPLES = 32
+
+
+def blocked_autocorrelation_time(x: Sequence[float]) -> tuple[float, int]:
+    """``tau_int`` [samples of ``x``]: the largest Sokal estimate over coarse-grained copies.
+
+    Sokal's window stops at the first ``M >= 5 tau(M)``: a slow component with a small share of
+    the variance but most of the integrated variance is cut off there. Averaging ``x`` over
+    ``b = 2, 4, 8, ...`` samples (Flyvbjerg-Petersen blocking, down to MIN_COARSE_SAMPLES
+    samples) suppresses the fast part; the variance of the mean is the same at every level, so
+    each level gives ``tau_x = b tau_y var(y) / var(x)``. Returns (tau_int, M in samples of x).
+    """
+    x = np.asarray(x, dtype=np.float64)
+    x = x[np.isfinite(x)]
+    best, best_m = integrated_autocorrelation_time(x)
+    var = float(np.var(x))
+    if not var > 0:
+        return best, best_m
+    b = 2
+    while x.size // b >= MIN_COARSE_SAMPLES:
+        k = x.size // b
+        y = x[: k * b].reshape(k, b).mean(axis=1)
+        ty, my = integrated_autocorrelation_time(y)
+        t = b * ty * float(np.var(y)) / var
+        if t > best:
+            best, best_m = t, my * b
+        b *= 2
+    return max(0.5, best), best_m
+
+
+@dataclass(frozen=True)
+class BlockChoice:
+    """How the error of one estimate was obtained (units: samples of the series given, i.e.
+    frames or fine blocks; ``unit_strain`` converts to strain).
+
+    ``n_blocks``: independent blocks of ``block = max(2 tau_int, min_block)`` samples in the
+    series (at most ``max_blocks`` is *not* imposed: it is a count, not a choice)."""
+
+    n_blocks: int
+    block: float               # samples per independent block
+    tau_int: float             # integrated autocorrelation time of the influence series
+    window: int                # Sokal window M
+    min_block: float           # lower bound from the longest window (2 x window)
+    n_units: int               # samples of the series
+    unit_strain: Optional[float]
+    reason: Optional[str] = None
+
+    def to_extra(self) -> dict:
+        """The keys an estimate's JSON carries about its blocks."""
+        s = self.unit_strain
+
+        def strain(v: float) -> Optional[float]:
+            return None if s is None else float(v * s)
+
+        return {"tau_int": float(self.tau_int), "tau_int_strain": strain(self.tau_int),
+                "sokal_window": int(self.window), "min_block_strain": strain(self.min_block),
+                "sample_strain": s, "n_units": int(self.n_units),
+                "block_rule": (f"independent block = max(2 tau_int, 2 x longest window); "
+                               f"no error with fewer than {MIN_BLOCKS} blocks")}
+
+
+def choose_blocks(influence: Sequence[float], *, min_block: float = 0.0,
+                  unit_strain: Optional[float] = None, min_blocks: int = MIN_BLOCKS
+                  ) -> BlockChoice:
+    """Independent blocks of the series ``influence`` (one value per sample): block length
+    ``L = max(2 tau_int, min_block, 1)`` samples, ``n_blocks = floor(n / L)``; fewer than
+    ``min_blocks``: ``reason`` says why (no error then)."""
+    u = np.asarray(influence, dtype=np.float64)
+    n = int(u.size)
+    tau, M = blocked_autocorrelation_time(u)
+    L = max(2.0 * tau, float(min_block), 1.0)
+    nb = int(math.floor(n / L)) if n else 0
+    reason = None
+    if nb < min_blocks:
+        what = (f"2 tau_int, tau_int = {tau:.3g} samples" if 2 * tau >= min_block
+                else "2 x the longest window")
+        if unit_strain is None:
+            span = f"{L:.3g} samples ({what}); the series has {n}"
+        else:
+            span = (f"{L * unit_strain:.3g} strain ({what}); the steady state spans "
+                    f"{n * unit_strain:.3g} strain")
+        reason = (f"standard error not computed: an independent block spans {span}: "
+                  f"{nb} blocks < {min_blocks}")
+    return BlockChoice(n_blocks=nb, block=L, tau_int=tau, window=M, min_block=float(min_block),
+                       n_units=n, unit_strain=unit_strain, reason=reason)
+
+
+def merge_blocks(sums: np.ndarray, n_blocks: int) -> np.ndarray:
+    """``sums`` [n, ...] of contiguous samples merged into ``n_blocks`` contiguous groups."""
+    sums = np.asarray(sums, dtype=np.float64)
+    edges = block_edges(sums.shape[0], n_blocks)
+    return np.add.reduceat(sums, edges[:-1], axis=0)
+
+
+def influence_series(sums: np.ndarray, func: Callable[[np.ndarray], np.ndarray]
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """``theta(T - S_j)`` for every sample ``j`` of ``sums`` [n, ...]: (theta [K], reps [n, K]).
+
+    ``theta(T) - theta(T - S_j)`` is the linearised contribution of sample ``j`` to the
+    estimate; its correlation time sets the error."""
+    sums = np.asarray(sums, dtype=np.float64)
+    total = sums.sum(axis=0)
+    theta = np.atleast_1d(np.asarray(func(total), dtype=np.float64)).ravel()
+    reps = np.empty((sums.shape[0], theta.size))
+    for j in range(sums.shape[0]):
+        reps[j] = np.atleast_1d(np.asarray(func(total - sums[j]), dtype=np.float64)).ravel()
+    return theta, reps
+
+
+def auto_jackknife(sums: np.ndarray, func: Callable[[np.ndarray], np.ndarray], *,
+                   min_block: float = 0.0, unit_strain: Optional[float] = None
+                   ) -> tuple[np.ndarray, np.ndarray, list[BlockChoice]]:
+    """Standard error of ``func(pooled sums)`` with the correlation time measured per component.
+
+    ``sums`` [n, ...]: sufficient statistics of ``n`` contiguous, equally long samples (frames
+    or fine blocks; zero-count rows removed by the caller); ``func`` as in :func:`jackknife`.
+    The delete-one-sample jackknife replicates give the influence series ``u_j``; with its
+    integrated autocorrelation time ``tau_int`` (Sokal window) the error is the jackknife
+    variance of uncorrelated samples times ``2 tau_int`` (the Gamma method of Wolff 2004 applied
+    to the jackknife linearisation, valid for ratios and fits). ``min_block`` [samples], e.g.
+    twice the longest window, only decides whether enough independent blocks remain. The
+    estimate is ``func(pooled sums)``, the same as with any blocking. Returns (theta [K],
+    stderr [K] (NaN without MIN_BLOCKS independent blocks), choices [K])."""
+    sums = np.asarray(sums, dtype=np.float64)
+    n = sums.shape[0]
+    if n < 2:
+        theta = np.atleast_1d(np.asarray(func(sums.sum(axis=0)), dtype=np.float64)).ravel()
+        ch = choose_blocks(np.zeros(n), min_block=min_block, unit_strain=unit_strain)
+        return theta, np.full(theta.size, np.nan), [ch] * theta.size
+    theta, reps = influence_series(sums, func)
+    K = theta.size
+    se = np.full(K, np.nan)
+    choices: list[BlockChoice] = []
+    for k in range(K):
+        r = reps[:, k]
+        if not np.all(np.isfinite(r)):
+            ch = choose_blocks(np.zeros(n), min_block=min_block, unit_strain=unit_strain)
+            choices.append(BlockChoice(**{**ch.__dict__, "reason": "standard error not computable: "
+                                          "a jackknife replicate is not finite"}))
+            continue
+        ch = choose_blocks(r, min_block=min_block, unit_strain=unit_strain)
+        choices.append(ch)
+        if ch.reason is None:
+            var_jk = (n - 1) / n * float(np.sum((r - r.mean()) ** 2))
+            se[k] = math.sqrt(2.0 * ch.tau_int * var_jk)
+    return theta, se, choices
+
+
+def estimate_from_choice(theta: float, se: float, choice: BlockChoice, *, n_samples: int,
+                         extra: Optional[dict] = None) -> Estimate:
+    """An :class:`Estimate` from :func:`auto_jackknife` output (block keys in its JSON)."""
+    ex = dict(extra or {})
+    ex.update(choice.to_extra())
+    if not np.isfinite(theta):
+        return Estimate.missing("estimate is not finite", **(extra or {}))
+    bstrain = None if choice.unit_strain is None else choice.block * choice.unit_strain
+    ok = bool(np.isfinite(se)) and choice.reason is None
+    return Estimate(float(theta), float(se) if ok else None, n_blocks=choice.n_blocks,
+                    n_samples=n_samples, block_strain=bstrain, method=AUTO_BLOCKS,
+                    reason=None if ok else (choice.reason or "standard error not computable"),
+                    extra=ex)
+
+
+def block_mean_auto(x: Sequence[float], *, strain: Optional[np.ndarray] = None) -> Estimate:
+    """Mean of a steady-state series with its error from the measured correlation time."""
+    x = np.asarray(x, dtype=np.float64)
+    if strain is not None:
+        good = np.isfinite(x)
+        x, strain = x[good], np.asarray(strain, dtype=np.float64)[good]
+    else:
+        x = x[np.isfinite(x)]
+    n = x.size
+    if n == 0:
+        return Estimate.missing("no samples")
+    unit = None
+    if strain is not None and n >= 2:
+        unit = float((strain[-1] - strain[0]) / (n - 1))
+    sums = np.stack([x, np.ones(n)], axis=1)
+    theta, se, ch = auto_jackknife(sums, lambda t: t[0] / t[1], unit_strain=unit)
+    return estimate_from_choice(float(theta[0]), float(se[0]), ch[0], n_samples=n)
+
+
+def fine_unit_strain(n_origins: int, n_fine: int, interval: float) -> Optional[float]:
+    """Strain spanned by one fine block of ``n_origins`` window origins one frame apart."""
+    if n_fine < 1 or not interval > 0:
+        return None
+    return float(n_origins) / n_fine * float(interval)

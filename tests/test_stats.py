@@ -114,3 +114,114 @@ def test_loglog_slope_exact_for_a_power_law():
     x = np.geomspace(1e-3, 1, 13)
     assert loglog_slope(x, 7.0 * x ** 0.9) == pytest.approx(0.9, abs=1e-12)
     assert np.isnan(loglog_slope(x[:1], x[:1]))
+
+
+# ------------------------------------------------- error bars from the measured correlation time
+def _ratio(values: np.ndarray, stderrs: np.ndarray) -> float:
+    """sd of the values over replicas / rms of the claimed errors (1 when the errors are right)."""
+    return float(np.std(values, ddof=1) / np.sqrt(np.nanmean(np.asarray(stderrs, float) ** 2)))
+
+
+def _se(est: Estimate) -> float:
+    return np.nan if est.stderr is None else est.stderr
+
+
+def test_auto_error_of_a_mean_matches_the_scatter_where_eight_blocks_do_not():
+    """AR(1) with tau_int = 200 samples, 2000 samples per replica (10 tau_int, about the
+    demo's solid fraction): the fixed eight blocks (250 samples, 1.25 tau_int) claim errors
+    1.5x too small (measured sd/rms(se) = 1.53); the error from the measured correlation time
+    (Sokal window) is within 0.7-1.4 (measured 1.26; the rest is the bias of tau_int from 10
+    correlation times) and is computed for most replicas (87 %)."""
+    from harness.stats import block_mean_auto
+
+    rng = np.random.default_rng(17)
+    tau = 200.0
+    phi = (2 * tau - 1) / (2 * tau + 1)
+    x = ar1(rng, 2000, phi, (300,))
+    means = x.mean(axis=1)
+    new = [block_mean_auto(r) for r in x]
+    old = [block_mean(r, 8) for r in x]
+    r_new = _ratio(means, [_se(e) for e in new])
+    r_old = _ratio(means, [_se(e) for e in old])
+    computed = np.mean([e.stderr is not None for e in new])
+    print(f"sd/rms(se): automatic {r_new:.3f} ({computed:.0%} computed), 8 blocks {r_old:.3f}")
+    assert 0.7 <= r_new <= 1.4
+    assert r_old > 1.4
+    assert computed >= 0.8
+    tau_hat = np.mean([e.extra["tau_int"] for e in new])
+    assert 120 <= tau_hat <= 280
+
+
+def test_auto_error_with_a_slow_component():
+    """Fast noise (tau_int = 2) plus a slow AR(1) component (tau_int = 150) with a quarter of the
+    variance but most of the integrated variance, 3000 samples: sd/rms(se) within 0.7-1.4
+    (measured 0.99; Sokal's window on the raw series alone stops on the fast part: 1.62; eight
+    fixed blocks: 1.26)."""
+    from harness.stats import block_mean_auto
+
+    rng = np.random.default_rng(5)
+    fast = ar1(rng, 3000, 3.0 / 5.0, (300,))
+    slow = ar1(rng, 3000, 299.0 / 301.0, (300,))
+    x = fast + 0.5 * slow
+    means = x.mean(axis=1)
+    new = [block_mean_auto(r) for r in x]
+    r_new = _ratio(means, [_se(e) for e in new])
+    r_old = _ratio(means, [_se(block_mean(r, 8)) for r in x])
+    print(f"slow component: automatic {r_new:.3f}, 8 blocks {r_old:.3f}")
+    assert 0.7 <= r_new <= 1.4
+
+
+def test_auto_error_of_a_flatness_at_long_overlapping_windows():
+    """Flatness of the increments of 20 Gaussian random walks over windows of 100 samples, 1200
+    window origins: windows overlap over 100 origins. True value 0; the automatic error is
+    within 0.7-1.4 of the scatter over replicas, and a window too long for 4 independent
+    blocks gives no error with a reason."""
+    from harness.stats import auto_jackknife, merge_blocks
+
+    rng = np.random.default_rng(3)
+    m, n, p = 100, 1200, 20
+
+    def flat(t):
+        return np.array([t[1] * t[2] / t[0] ** 2 / 3.0 - 1.0])
+
+    values, errs = [], []
+    for _ in range(150):
+        w = np.cumsum(rng.normal(size=(n + m, p)), axis=0)
+        d = w[m:] - w[:-m]
+        rows = merge_blocks(np.stack([(d ** 2).sum(1), (d ** 4).sum(1), np.full(n, p)], 1), 256)
+        th, se, ch = auto_jackknife(rows, flat, min_block=2 * m / (n / 256), unit_strain=0.01 * n / 256)
+        values.append(th[0])
+        errs.append(se[0])
+    r = _ratio(np.array(values), np.array(errs))
+    print(f"flatness at overlapping windows: sd/rms(se) = {r:.3f}")
+    assert 0.7 <= r <= 1.4
+    # a window of 400 samples: blocks of 800 > 1200 / 4
+    th, se, ch = auto_jackknife(rows, flat, min_block=2 * 400 / (n / 256), unit_strain=0.01 * n / 256)
+    assert np.isnan(se[0]) and "blocks < 4" in ch[0].reason and "strain" in ch[0].reason
+
+
+def test_auto_error_estimate_value_is_the_pooled_value_and_json_names_the_method():
+    from harness.stats import AUTO_BLOCKS, block_mean_auto
+
+    rng = np.random.default_rng(1)
+    x = ar1(rng, 2000, 0.95)
+    strain = np.linspace(0.0, 2.0, 2000)
+    est = block_mean_auto(x, strain=strain)
+    assert est.value == pytest.approx(x.mean(), rel=1e-12, abs=1e-14)
+    d = est.to_dict()
+    assert d["error_method"] == AUTO_BLOCKS
+    for key in ("n_blocks", "block_strain", "tau_int", "tau_int_strain", "sokal_window"):
+        assert d[key] is not None, key
+    assert d["block_strain"] == pytest.approx(2 * d["tau_int_strain"], rel=1e-9)
+
+
+def test_integrated_autocorrelation_time_of_ar1():
+    from harness.stats import integrated_autocorrelation_time
+
+    rng = np.random.default_rng(2)
+    tau = 50.0
+    x = ar1(rng, 200_000, (2 * tau - 1) / (2 * tau + 1))
+    t, M = integrated_autocorrelation_time(x)
+    assert 0.9 * tau <= t <= 1.1 * tau and M >= 5 * 0.9 * tau
+    t0, _ = integrated_autocorrelation_time(rng.normal(size=10_000))
+    assert 0.4 <= t0 <= 0.6
