@@ -449,7 +449,12 @@ def auto_jackknife(sums: np.ndarray, func: Callable[[np.ndarray], np.ndarray], *
             choices.append(BlockChoice(**{**ch.__dict__, "reason": "standard error not computable: "
                                           "a jackknife replicate is not finite"}))
             continue
-        ch = choose_blocks(r, min_block=min_block, unit_strain=unit_strain)
+        if float(np.ptp(r)) <= 1e-10 * max(abs(float(theta[k])), np.finfo(float).tiny):
+            # constant up to round-off (e.g. the solid fraction at fixed volume): the rounding
+            # pattern has no meaningful correlation time; the error is round-off sized anyway
+            ch = choose_blocks(np.zeros(n), min_block=min_block, unit_strain=unit_strain)
+        else:
+            ch = choose_blocks(r, min_block=min_block, unit_strain=unit_strain)
         choices.append(ch)
         if ch.reason is None:
             var_jk = (n - 1) / n * float(np.sum((r - r.mean()) ** 2))

@@ -33,7 +33,7 @@ import numpy as np
 from harness.atomic import write_json_atomic
 from harness.case import Analysis as AnalysisSettings
 from harness.observables.step_flatness import StepFlatness
-from harness.stats import JACKKNIFE, Estimate
+from harness.stats import AUTO_BLOCKS, MIN_BLOCKS, Estimate
 
 SCHEMA = "harness.summary/1"
 
@@ -132,7 +132,8 @@ def analyse_trajectory(traj, settings: Optional[AnalysisSettings] = None,
     flatness = {"tau": tracers.tau, "x": fl["x"], "y": fl["y"], "x_stderr": fse["x"],
                 "y_stderr": fse["y"], "mean": fl["mean"], "mean_stderr": fse["mean"],
                 "n_origins": tracers.n_origins, "block_strain": tracers.block_strain,
-                "error_method": JACKKNIFE, "n_blocks": nb}
+                "error_method": AUTO_BLOCKS, "n_blocks": tracers.n_independent_blocks,
+                "tau_int_strain": tracers.tau_int_strain}
     if tracers.reason:
         flatness["reason"] = tracers.reason
     spec_beta = spectrum.beta.to_dict()
@@ -215,10 +216,13 @@ def analyse_trajectory(traj, settings: Optional[AnalysisSettings] = None,
                   "velocity": "gdot D"},
         "mean_diameter": mean_diameter(traj),
         "steady_state": steady.to_dict(traj),
-        "errors": {"method": JACKKNIFE, "n_blocks": nb,
+        "errors": {"method": AUTO_BLOCKS, "n_blocks": nb, "min_blocks": MIN_BLOCKS,
                    "interval": "value +- t_{0.975, n_blocks-1} * stderr (ci95)",
-                   "blocks": "contiguous, equal numbers of frames / contact frames / window "
-                             "origins; block_strain gives the strain one block spans"},
+                   "blocks": "per estimate: its influence series over frames (or fine blocks "
+                             "of window origins), tau_int from it; n_blocks independent blocks "
+                             "of block_strain = max(2 tau_int, 2 x longest window); the "
+                             "analysis setting n_blocks is the fewest window origins a window "
+                             "needs"},
         "nonaffine_source": na.source_used,
         "spectrum_source": spectrum.source_used,
         "settings": a.model_dump(mode="json"),

@@ -53,8 +53,16 @@ def test_gaussian_tracer_velocities_have_zero_flatness(tmp_path):
     F, se = tv.flatness, tv.flatness_stderr
     print("Gaussian F_x:", np.round(F["x"], 3), "\n           se:", np.round(se["x"], 3))
     assert tv.lags[0] == 1 and tv.tau[-1] == pytest.approx(1.0)
+    # windows with four independent blocks of twice the window (4 strain of steady state) have
+    # an error; the longer ones say why they have none
+    has_error = 4 * 2 * tv.tau <= 4.0 + 1e-9
     for c in ("x", "y"):
-        assert np.all(np.abs(F[c]) < 4 * se[c]), c
+        assert np.all(np.abs(F[c][has_error]) < 4 * se[c][has_error]), c
+        assert np.all(np.isnan(se[c][~has_error])), c
+    assert has_error.sum() >= 6 and (~has_error).sum() >= 1
+    longest = tv.flatness_at(1.0)
+    assert longest.value is not None and longest.stderr is None
+    assert "blocks < 4" in longest.to_dict()["stderr_reason"]
     short = tv.flatness_at(None)
     assert abs(short.value) < 3 * short.stderr and short.stderr < 0.02
     # rms of v/v_rms is 1 and the pdf at 0 is the Gaussian's 1/sqrt(2 pi)
@@ -77,8 +85,10 @@ def test_laplace_tracer_velocities_have_flatness_3_over_lag(tmp_path):
     F, se = tv.flatness, tv.flatness_stderr
     print("Laplace F_y:", np.round(F["y"], 3), "\nexpected:   ", np.round(expected, 3),
           "\nse:         ", np.round(se["y"], 3))
+    has_error = np.isfinite(se["y"])
+    assert has_error.sum() >= 6
     for c in ("x", "y"):
-        assert np.all(np.abs(F[c] - expected) < 4 * se[c]), c
+        assert np.all(np.abs(F[c] - expected)[has_error] < 4 * se[c][has_error]), c
     short = tv.flatness_at(None)
     assert abs(short.value - expected[0]) < 3 * short.stderr and short.stderr < 0.1
 
@@ -87,8 +97,12 @@ def test_laplace_tracer_velocities_have_flatness_3_over_lag(tmp_path):
 def test_random_walks_give_alpha_one_half(tmp_path):
     path = _walk_file(tmp_path, "walk.h5", 500, 401, 0.005, lambda r, s: 0.03 * r.normal(size=s))
     with Trajectory(path) as traj:
-        pd = PairDispersion(tau_max=1.0, n_tau=15, steady=0.0).compute(traj)
-        sd = SingleParticleDispersion(tau_max=1.0, n_tau=15, steady=0.0).compute(traj)
+        pd = PairDispersion(tau_max=0.2, n_tau=15, steady=0.0).compute(traj)
+        sd = SingleParticleDispersion(tau_max=0.2, n_tau=15, steady=0.0).compute(traj)
+        # windows up to 1 strain in 2 strain of steady state: no four independent blocks of
+        # twice the longest window, so no error (the value is still there)
+        long = PairDispersion(tau_max=1.0, n_tau=15, steady=0.0).compute(traj).alpha
+    assert abs(long.value - 0.5) < 0.03 and long.stderr is None and "blocks < 4" in long.reason
     print(f"random walk: alpha pairs {pd.alpha.value:.4f} +- {pd.alpha.stderr:.4f}, "
           f"single {sd.alpha.value:.4f} +- {sd.alpha.stderr:.4f}")
     for est in (pd.alpha, pd.alpha_x, pd.alpha_y, sd.alpha, sd.alpha_x, sd.alpha_y):
@@ -415,7 +429,7 @@ def test_spectrum_of_white_noise_on_a_disordered_packing(tmp_path):
         low = VelocitySpectrum(grid=0.5, k_max=0.1, steady=0.0).compute(traj)
         full = VelocitySpectrum(grid=0.5, steady=0.0).compute(traj)
     print(f"white noise on disordered discs: beta[D/L, 0.1] = {low.beta.value:.3f} +- "
-          f"{low.beta.stderr:.3f}; beta[D/L, 0.5] = {full.beta.value:.3f} +- {full.beta.stderr:.3f}")
+          f"{low.beta.stderr}; beta[D/L, 0.5] = {full.beta.value:.3f} +- {full.beta.stderr}")
     assert abs(low.beta.value) < 0.05
     assert full.beta.value > low.beta.value
 
@@ -479,7 +493,12 @@ def test_summary_layout_and_json(tmp_path):
     for key in ("solid_fraction", "coordination", "coordination_nonrattler", "friction_coefficient",
                 "flatness_short", "flatness_long", "spectral_exponent", "diffusion_exponent",
                 "diffusion_exponent_single"):
-        assert isinstance(o[key]["value"], float) and isinstance(o[key]["stderr"], float), key
+        assert isinstance(o[key]["value"], float), key
+        # an error, or a reason for its absence (windows too long for 4 independent blocks)
+        assert isinstance(o[key]["stderr"], float) or "blocks < 4" in o[key]["stderr_reason"], key
+        assert o[key]["error_method"] and "tau_int" in o[key] and "n_blocks" in o[key], key
+    for key in ("solid_fraction", "friction_coefficient", "flatness_short"):
+        assert isinstance(o[key]["stderr"], float), key
     assert set(o["spectral_exponent"]) >= {"k_min", "k_max"}
     assert set(o["diffusion_exponent"]) >= {"tau_min", "tau_max"}
     assert len(o["flatness"]["tau"]) == len(o["flatness"]["x"]) == len(o["flatness"]["y"]) >= 5

@@ -21,7 +21,8 @@ import numpy as np
 from harness.observables._base import Analysis, result
 from harness.observables._moments import choose_lags, displacement_moments, pair_moments
 from harness.observables.nonaffine import resolve_nonaffine
-from harness.stats import Estimate, estimate_from_jackknife, jackknife, loglog_slope
+from harness.stats import (FINE_BLOCKS, Estimate, auto_jackknife, estimate_from_choice,
+                           estimate_from_jackknife, jackknife, loglog_slope)
 from harness.trajectory import Trajectory
 
 MIN_FIT_POINTS = 3
@@ -33,11 +34,20 @@ class _Dispersion(Analysis):
 
     def __init__(self, tau_min: Optional[float] = None, tau_max: float = 1.0, n_tau: int = 20,
                  fit_tau_min: Optional[float] = None, fit_tau_max: Optional[float] = None,
-                 n_blocks: int = 8, steady: Any = None, nonaffine: Any = None):
+                 n_blocks: int = 8, steady: Any = None, nonaffine: Any = None,
+                 errors: str = "auto"):
         self.tau_min, self.tau_max, self.n_tau = tau_min, float(tau_max), int(n_tau)
         self.fit_tau_min, self.fit_tau_max = fit_tau_min, fit_tau_max
         self.n_blocks = int(n_blocks)
         self.steady, self.nonaffine = steady, nonaffine
+        self.errors = errors        # 'auto': from the correlation time; 'fixed': n_blocks blocks
+
+    def _n_sum_blocks(self, n_origins_longest: int) -> int:
+        """Blocks of origins the moment sums are kept for ('auto': fine blocks, as many at every
+        window, so that none is empty and the pooled value is the same as with n_blocks)."""
+        if self.errors == "fixed":
+            return self.n_blocks
+        return max(self.n_blocks, min(FINE_BLOCKS, int(n_origins_longest)))
 
     # subclasses fill self._sums [T, nb, 3] (sx, sy, count) and self._lags
     def _finish(self, interval: float) -> None:
@@ -48,10 +58,17 @@ class _Dispersion(Analysis):
             self._lam = np.sqrt(tot[:, 0:2] / tot[:, 2:3])
         nl = lags.size
         self._lam_se = np.full((nl, 2), np.nan)
+        auto = self.errors != "fixed"
         for li in range(nl):
             s = self._sums[li]
             s = s[s[:, 2] > 0]
-            _, self._lam_se[li], _ = jackknife(s, lambda t: np.sqrt(t[0:2] / t[2]))
+            if auto and s.shape[0] >= 2:
+                unit = float(self._n_orig[li]) / s.shape[0] * self._origin_strain
+                _, self._lam_se[li], _ = auto_jackknife(
+                    s, lambda t: np.sqrt(t[0:2] / t[2]), unit_strain=unit,
+                    min_block=2.0 * float(lags[li]) * interval / unit if unit > 0 else 0.0)
+            else:
+                _, self._lam_se[li], _ = jackknife(s, lambda t: np.sqrt(t[0:2] / t[2]))
         lo = self.tau_min if self.fit_tau_min is None else self.fit_tau_min
         lo = interval if lo is None else lo
         hi = self.tau_max if self.fit_tau_max is None else self.fit_tau_max
@@ -80,9 +97,20 @@ class _Dispersion(Analysis):
                                  loglog_slope(taus, lxy)])
 
             per_block = np.moveaxis(sums, 1, 0)         # [nb', Tf, 3]
-            a, se, _ = jackknife(per_block, slopes)
             n_samp = int(sums[:, :, 2].sum())
             bstrain = float(np.mean(self._n_orig[sel] / max(1, good.sum())) * self._origin_strain)
+            if auto:
+                # fine blocks of origins; independent blocks span twice the longest fitted window
+                a, se, choices = auto_jackknife(
+                    per_block, slopes, unit_strain=bstrain,
+                    min_block=2.0 * float(taus.max()) / bstrain if bstrain > 0 else 0.0)
+                base = {"tau_min": self._fit_range[0], "tau_max": self._fit_range[1],
+                        "fit_taus": [float(t) for t in taus]}
+                for i, key in enumerate(("x", "y", "xy")):
+                    self._alpha[key] = estimate_from_choice(a[i], se[i], choices[i],
+                                                            n_samples=n_samp, extra=dict(base))
+                return
+            a, se, _ = jackknife(per_block, slopes)
             base = {"tau_min": self._fit_range[0], "tau_max": self._fit_range[1],
                     "fit_taus": [float(t) for t in taus]}
             for i, key in enumerate(("x", "y", "xy")):
@@ -200,7 +228,8 @@ class PairDispersion(_Dispersion):
             self._reason = f"fewer than {self.n_blocks} contact frames usable as window starts"
         self._notes = notes
         self._lags = lags
-        mom = pair_moments(ds, origins, pairs, lags, self.n_blocks)
+        n_long = int(np.count_nonzero(origins + lags.max() <= nf - 1)) if lags.size else 1
+        mom = pair_moments(ds, origins, pairs, lags, self._n_sum_blocks(n_long))
         self._sums = mom["sums"]
         self._n_orig = mom["n_origins"]
         gaps = np.diff(origins)
@@ -241,12 +270,14 @@ class SingleParticleDispersion(_Dispersion):
         self._lags = lags
         tr = self.tracers
         if (tr is not None and tr.computed and tr.nonaffine is na and lags.size
+                and getattr(tr, "errors", "auto") == self.errors
                 and np.all(np.isin(lags, tr.lags))):
             idx = np.searchsorted(tr.lags, lags)
             s5 = tr.block_sums[idx]
             n_orig = tr.n_origins[idx]
         else:
-            mom = displacement_moments(ds, lags, self.n_blocks, fourth=False)
+            n_long = int(nf - lags.max()) if lags.size else 1
+            mom = displacement_moments(ds, lags, self._n_sum_blocks(n_long), fourth=False)
             s5, n_orig = mom["sums"], mom["n_origins"]
         self._sums = s5[:, :, [0, 1, 4]]
         self._n_orig = n_orig

@@ -41,7 +41,8 @@ from scipy.spatial import cKDTree
 
 from harness.observables._base import Analysis, result
 from harness.observables.frames import mean_diameter, resolve_steady
-from harness.stats import Estimate, block_edges, estimate_from_jackknife, jackknife
+from harness.stats import (Estimate, auto_jackknife, block_edges, estimate_from_choice,
+                           estimate_from_jackknife, jackknife)
 from harness.trajectory import Trajectory
 
 MIN_FIT_BINS = 3
@@ -130,13 +131,15 @@ class VelocitySpectrum(Analysis):
 
     def __init__(self, grid: float = 0.5, k_min: Optional[float] = None, k_max: float = 0.5,
                  max_frames: int = 200, n_blocks: int = 8, bins_per_decade: float = 10.0,
-                 source: str = "auto", steady: Any = None, neighbours: int = 12):
+                 source: str = "auto", steady: Any = None, neighbours: int = 12,
+                 errors: str = "auto"):
         if source not in ("auto", "stored", "frames"):
             raise ValueError("source must be 'auto', 'stored' or 'frames'")
         self.grid, self.k_min, self.k_max = float(grid), k_min, float(k_max)
         self.max_frames, self.n_blocks = int(max_frames), int(n_blocks)
         self.bins_per_decade = float(bins_per_decade)
         self.source, self.steady, self.neighbours = source, steady, int(neighbours)
+        self.errors = errors        # 'auto': from the correlation time; 'fixed': n_blocks blocks
 
     def compute(self, traj: Trajectory) -> "VelocitySpectrum":
         st = resolve_steady(self.steady, traj)
@@ -202,7 +205,8 @@ class VelocitySpectrum(Analysis):
         if self._reason is not None:
             return
         nf = E0.shape[0]
-        edges = block_edges(nf, self.n_blocks)
+        # 'auto': one sample per frame, the error from their correlation time
+        edges = block_edges(nf, nf if self.errors != "fixed" else self.n_blocks)
         nb = edges.size - 1
         M0, M1 = E0.shape[1], E1.shape[1]
         flat = np.concatenate([E0.reshape(nf, -1), E1.reshape(nf, -1), np.ones((nf, 1))], axis=1)
@@ -219,9 +223,14 @@ class VelocitySpectrum(Analysis):
                     out.append(binned_loglog_slope(k, col, kmin, kmax, bpd)[0])
             return np.array(out)
 
-        theta, se, _ = jackknife(sums, betas)
         strain = traj.strain[frames]
         bstrain = float((strain[-1] - strain[0]) * nf / max(1, nf - 1) / nb) if nf > 1 else None
+        choices = None
+        if self.errors != "fixed":
+            unit = float((strain[-1] - strain[0]) / (nf - 1)) if nf > 1 else None
+            theta, se, choices = auto_jackknife(sums, betas, unit_strain=unit)
+        else:
+            theta, se, _ = jackknife(sums, betas)
         names = ["along_x", "along_y", "along", "across_x", "across_y", "across"]
         nbins0 = binned_loglog_slope(k0, self._E0m.mean(axis=1), kmin0, kmax, bpd)[1]
         nbins1 = binned_loglog_slope(k1, self._E1m.mean(axis=1), kmin1, kmax, bpd)[1]
@@ -233,6 +242,9 @@ class VelocitySpectrum(Analysis):
                     f"fewer than {MIN_FIT_BINS} log-k bins with E > 0 in the fit range "
                     f"[{kmin:.4g}, {kmax:.4g}] (cell too small for the grid spacing "
                     f"{self.grid:g} D, or no velocity fluctuations)", **extra)
+            elif choices is not None:
+                self._betas[name] = estimate_from_choice(theta[i], se[i], choices[i],
+                                                         n_samples=nf, extra=extra)
             else:
                 self._betas[name] = estimate_from_jackknife(theta[i], se[i], n_blocks=nb,
                                                             n_samples=nf, block_strain=bstrain,

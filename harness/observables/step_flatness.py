@@ -19,7 +19,8 @@ import numpy as np
 from harness.observables._base import Analysis, result
 from harness.observables.frames import SteadyState
 from harness.observables.tracers import flatness_from_sums
-from harness.stats import Estimate, block_edges, estimate_from_jackknife, jackknife
+from harness.stats import (Estimate, auto_jackknife, block_edges, estimate_from_choice,
+                           estimate_from_jackknife, jackknife)
 from harness.trajectory import Trajectory
 
 
@@ -31,8 +32,9 @@ class StepFlatness(Analysis):
     ``flatness_y``, ``source`` ('stored' or 'frames'), ``n_frames``.
     """
 
-    def __init__(self, n_blocks: int = 8, steady: Any = None):
+    def __init__(self, n_blocks: int = 8, steady: Any = None, errors: str = "auto"):
         self.n_blocks = int(n_blocks)
+        self.errors = errors        # 'auto': from the correlation time; 'fixed': n_blocks blocks
         self.steady = steady
 
     def compute(self, traj: Trajectory) -> "StepFlatness":
@@ -60,6 +62,16 @@ class StepFlatness(Analysis):
             v = v - v.mean(axis=0)
             v2 = v * v
             rows[r] = (v2[:, 0].sum(), v2[:, 1].sum(), (v2[:, 0] ** 2).sum(), (v2[:, 1] ** 2).sum(), v.shape[0])
+        strain = traj.strain[frames]
+        if self.errors != "fixed":
+            unit = float((strain[-1] - strain[0]) / (frames.size - 1))
+            theta, se, ch = auto_jackknife(rows, flatness_from_sums, unit_strain=unit)
+            n_samp = int(rows[:, 4].sum())
+            extra = {"tau": self._tau, "source": self._source}
+            self._ex, self._ey, self._est = (
+                estimate_from_choice(theta[i], se[i], ch[i], n_samples=n_samp, extra=extra)
+                for i in range(3))
+            return self._done()
         nb = int(min(self.n_blocks, frames.size))
         edges = block_edges(frames.size, nb)
         sums = np.add.reduceat(rows, edges[:-1], axis=0)

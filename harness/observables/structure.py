@@ -19,7 +19,7 @@ import numpy as np
 from harness.observables._base import Analysis, result
 from harness.observables.frames import (resolve_steady, solid_fraction_series,
                                         stress_ratio_series)
-from harness.stats import Estimate, block_mean
+from harness.stats import Estimate, block_mean, block_mean_auto
 from harness.trajectory import Trajectory
 
 
@@ -37,6 +37,14 @@ def remove_rattlers(pairs: np.ndarray, n: int, min_contacts: int = 2) -> tuple[n
         keep_c &= keep_p[pairs[:, 0]] & keep_p[pairs[:, 1]]
 
 
+def _mean(x: np.ndarray, strain: np.ndarray, errors: str, n_blocks: int) -> Estimate:
+    """Block mean with the error policy: 'auto' (block length from the measured correlation
+    time, :func:`harness.stats.block_mean_auto`) or 'fixed' (``n_blocks`` equal blocks)."""
+    if errors == "fixed":
+        return block_mean(x, n_blocks, strain=strain)
+    return block_mean_auto(x, strain=strain)
+
+
 class PackingStructure(Analysis):
     """Solid fraction, coordination ``Z``, non-rattler coordination ``Z_m``, contact histogram.
 
@@ -47,10 +55,12 @@ class PackingStructure(Analysis):
     (n, fraction), ``phi_series``, ``z_series``, ``zm_series``, ``contact_strain``.
     """
 
-    def __init__(self, n_blocks: int = 8, steady: Any = None, min_contacts: int = 2):
+    def __init__(self, n_blocks: int = 8, steady: Any = None, min_contacts: int = 2,
+                 errors: str = "auto"):
         self.n_blocks = int(n_blocks)
         self.steady = steady
         self.min_contacts = int(min_contacts)
+        self.errors = errors        # 'auto': from the correlation time; 'fixed': n_blocks blocks
 
     def compute(self, traj: Trajectory) -> "PackingStructure":
         st = resolve_steady(self.steady, traj)
@@ -89,7 +99,7 @@ class PackingStructure(Analysis):
             return Estimate.missing(self._steady.reason)
         if x.size == 0 or not np.isfinite(x).any():
             return Estimate.missing(f"no {what} in the steady state")
-        return block_mean(x, self.n_blocks, strain=strain)
+        return _mean(x, strain, self.errors, self.n_blocks)
 
     @result
     def solid_fraction(self) -> Estimate:
@@ -142,9 +152,10 @@ class PackingStructure(Analysis):
 class StressRatio(Analysis):
     """Macroscopic friction coefficient ``mu = sigma_xy/(-sigma_yy)`` (block mean over strain)."""
 
-    def __init__(self, n_blocks: int = 8, steady: Any = None):
+    def __init__(self, n_blocks: int = 8, steady: Any = None, errors: str = "auto"):
         self.n_blocks = int(n_blocks)
         self.steady = steady
+        self.errors = errors
 
     def compute(self, traj: Trajectory) -> "StressRatio":
         st = resolve_steady(self.steady, traj)
@@ -159,7 +170,7 @@ class StressRatio(Analysis):
             return Estimate.missing(self._steady.reason)
         if not np.isfinite(self._mu).any():
             return Estimate.missing("sigma_yy is zero on every steady-state frame")
-        return block_mean(self._mu, self.n_blocks, strain=self._strain)
+        return _mean(self._mu, self._strain, self.errors, self.n_blocks)
 
     @result
     def series(self) -> tuple[np.ndarray, np.ndarray]:

@@ -20,7 +20,8 @@ import numpy as np
 from harness.observables._base import Analysis, result
 from harness.observables._moments import choose_lags, displacement_moments
 from harness.observables.nonaffine import resolve_nonaffine
-from harness.stats import Estimate, estimate_from_jackknife, jackknife
+from harness.stats import (FINE_BLOCKS, Estimate, auto_jackknife, estimate_from_choice,
+                           estimate_from_jackknife, fine_unit_strain, jackknife)
 from harness.trajectory import Trajectory
 
 
@@ -51,10 +52,11 @@ class TracerVelocities(Analysis):
     def __init__(self, tau_min: Optional[float] = None, tau_max: float = 1.0, n_tau: int = 20,
                  extra_taus: Sequence[Optional[float]] = (), n_blocks: int = 8,
                  pdf_range: float = 8.0, pdf_bins: int = 81, steady: Any = None,
-                 nonaffine: Any = None):
+                 nonaffine: Any = None, errors: str = "auto"):
         self.tau_min, self.tau_max, self.n_tau = tau_min, float(tau_max), int(n_tau)
         self.extra_taus = tuple(t for t in extra_taus if t is not None)
         self.n_blocks = int(n_blocks)
+        self.errors = errors        # 'auto': from the correlation time; 'fixed': n_blocks blocks
         self.pdf_range, self.pdf_bins = float(pdf_range), int(pdf_bins)
         self.steady, self.nonaffine = steady, nonaffine
 
@@ -76,17 +78,31 @@ class TracerVelocities(Analysis):
         self._tau = lags * st.interval if lags.size else np.zeros(0)
         edges = np.linspace(-self.pdf_range, self.pdf_range, self.pdf_bins + 1)
         self._pdf_edges = edges
-        mom = displacement_moments(ds, lags, self.n_blocks, fourth=True, pdf_edges=edges)
+        auto = self.errors != "fixed"
+        # 'auto' keeps sums of FINE_BLOCKS fine blocks of origins; the error comes from their
+        # correlation time, with independent blocks of at least twice the window
+        n_fine = min(FINE_BLOCKS, int(nf - lags.max())) if lags.size else 1
+        mom = displacement_moments(ds, lags, max(n_fine, self.n_blocks) if auto else self.n_blocks,
+                                   fourth=True, pdf_edges=edges)
         self._sums = mom["sums"]
         self._n_orig = mom["n_origins"]
         nl = lags.size
         F = np.full((nl, 3), np.nan)
         se = np.full((nl, 3), np.nan)
         self._nblk = np.zeros(nl, np.int64)
+        self._choice = [None] * nl
         for li in range(nl):
             s = nonempty_blocks(self._sums[li], 4)
             self._nblk[li] = s.shape[0]
-            F[li], se[li], _ = jackknife(s, flatness_from_sums)
+            if auto:
+                unit = fine_unit_strain(int(self._n_orig[li]), s.shape[0], st.interval)
+                F[li], se[li], ch = auto_jackknife(
+                    s, flatness_from_sums, unit_strain=unit,
+                    min_block=2.0 * float(lags[li]) * st.interval / unit if unit else 0.0)
+                self._choice[li] = ch[2]
+                self._nblk[li] = ch[2].n_blocks
+            else:
+                F[li], se[li], _ = jackknife(s, flatness_from_sums)
         self._F, self._se = F, se
         tot = self._sums.sum(axis=1)
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -95,6 +111,9 @@ class TracerVelocities(Analysis):
             width = edges[1] - edges[0]
             self._pdf = mom["hist"] / (tot[:, 4][:, None, None] * width) if nl else np.zeros((0, self.pdf_bins, 2))
         self._block_strain = (self._n_orig / np.maximum(1, self._nblk)) * st.interval
+        for li, ch in enumerate(self._choice):
+            if ch is not None and ch.unit_strain is not None:
+                self._block_strain[li] = ch.block * ch.unit_strain
         return self._done()
 
     # -- results ---------------------------------------------------------------------------------
@@ -146,6 +165,16 @@ class TracerVelocities(Analysis):
         return self._block_strain
 
     @result
+    def n_independent_blocks(self) -> np.ndarray:
+        """Independent blocks behind each window's error [T] ('fixed': the blocks)."""
+        return self._nblk
+
+    @result
+    def tau_int_strain(self) -> list:
+        """Integrated autocorrelation time of each window's flatness [strain] (None: 'fixed')."""
+        return [None if c is None else c.to_extra()["tau_int_strain"] for c in self._choice]
+
+    @result
     def notes(self) -> list:
         return list(self._notes)
 
@@ -179,6 +208,9 @@ class TracerVelocities(Analysis):
                  "x_stderr": _f(self._se[i, 0]), "y_stderr": _f(self._se[i, 1])}
         if tau is not None:
             extra["tau_requested"] = float(tau)
+        if self._choice[i] is not None:
+            return estimate_from_choice(self._F[i, 2], self._se[i, 2], self._choice[i],
+                                        n_samples=int(self._sums[i, :, 4].sum()), extra=extra)
         return estimate_from_jackknife(self._F[i, 2], self._se[i, 2], n_blocks=int(self._nblk[i]),
                                        n_samples=int(self._sums[i, :, 4].sum()),
                                        block_strain=float(self._block_strain[i]), extra=extra)
