@@ -291,6 +291,34 @@ class Checks(_Model):
     analytic: list[AnalyticCheck] = Field(default_factory=list, description="Engine against closed form.")
 
 
+# -------------------------------------------------------------------------------------- ensemble
+#: Two-sided level of the engine-against-engine test over an ensemble.
+ENSEMBLE_LEVEL = 0.01
+
+
+class Ensemble(_Model):
+    """The same case from several packings (``packing.seed`` varied): every engine runs each
+    packing, and engine-against-engine checks become Welch two-sample tests on the per-seed
+    values (``harness compare CASE --seeds K`` gives ``n_seeds: K`` from the command line)."""
+
+    seeds: Optional[list[Annotated[int, Field(ge=0, le=2**63 - 1)]]] = Field(
+        None, min_length=2, max_length=256, description="Packing seeds, one run per engine each.")
+    n_seeds: Optional[int] = Field(None, ge=2, le=256,
+                                   description="Number of packings: seeds first_seed, first_seed + 1, ...")
+    first_seed: Optional[int] = Field(None, ge=0, le=2**63 - 1,
+                                      description="First seed with n_seeds; None: packing.seed.")
+    level: float = Field(ENSEMBLE_LEVEL, gt=0, lt=0.5, allow_inf_nan=False,
+                         description="Two-sided level of the engine-against-engine Welch test [-]: "
+                                     "a check fails when p < level.")
+
+    def seed_list(self, packing_seed: int) -> list[int]:
+        """The seeds of the ensemble."""
+        if self.seeds is not None:
+            return list(self.seeds)
+        first = packing_seed if self.first_seed is None else self.first_seed
+        return [first + i for i in range(int(self.n_seeds or 0))]
+
+
 # ------------------------------------------------------------------------------------------ case
 class Case(_Model):
     """One benchmark case (a YAML file in ``cases/``)."""
@@ -306,6 +334,8 @@ class Case(_Model):
     numerics: Numerics = Field(description="Time step and output.")
     analysis: Analysis = Field(default_factory=Analysis, description="Observable settings.")
     checks: Checks = Field(default_factory=Checks, description="Checks of the comparison.")
+    ensemble: Optional[Ensemble] = Field(
+        None, description="Run every engine on several packings (packing.seed varied); None: one.")
 
 
 # ----------------------------------------------------------------------------- derived quantities
@@ -468,6 +498,20 @@ def cross_field_problems(case: Case) -> list[tuple[tuple, str]]:
                     f"must be < diffusion_tau_max = {a.diffusion_tau_max:g} (found {a.diffusion_tau_min:g})"))
     if len(set(case.engines)) != len(case.engines):
         out.append((("engines",), "an engine is listed twice"))
+    e = case.ensemble
+    if e is not None:
+        if (e.seeds is None) == (e.n_seeds is None):
+            out.append((("ensemble",), "give exactly one of seeds and n_seeds"))
+        if e.seeds is not None and len(set(e.seeds)) != len(e.seeds):
+            out.append((("ensemble", "seeds"), "a seed is listed twice"))
+        if e.seeds is not None and e.first_seed is not None:
+            out.append((("ensemble", "first_seed"), "only with n_seeds; remove it or use n_seeds"))
+        if not isinstance(p, GeneratedPacking):
+            out.append((("ensemble",), "an ensemble varies packing.seed: it needs a generated "
+                                       "packing (packing.kind: generated)"))
+        if case.checks.analytic:
+            out.append((("ensemble",), "analytic checks compare one scene with a closed form; "
+                                       "remove the ensemble or the analytic checks"))
     if case.checks.engines and len(set(case.engines)) < 2:
         out.append((("checks", "engines"), "engine-against-engine checks need both engines in 'engines'"))
     return out

@@ -79,7 +79,10 @@ class LoadedCase:
 
 def case_hash(case: Case) -> str:
     """sha256 of the canonical JSON of the validated case: formatting and comments do not count."""
-    canon = json.dumps(case.model_dump(mode="json"), sort_keys=True, separators=(",", ":"))
+    d = case.model_dump(mode="json")
+    if d.get("ensemble") is None:
+        d.pop("ensemble", None)      # cases without an ensemble keep the hash they always had
+    canon = json.dumps(d, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(canon.encode()).hexdigest()
 
 

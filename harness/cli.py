@@ -67,7 +67,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
 def _cmd_compare(args: argparse.Namespace) -> int:
     from harness.compare import compare_case_cli
 
-    return compare_case_cli(args.case, Path(args.out), engines=args.engines, rerun=args.rerun)
+    return compare_case_cli(args.case, Path(args.out), engines=args.engines, rerun=args.rerun,
+                            seeds=args.seeds, scheduler=args.scheduler, workers=args.workers)
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
@@ -133,6 +134,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--engines", nargs="+", choices=("reference", "yade"), default=None,
                    help="restrict to these engines (default: those the case names)")
     p.add_argument("--rerun", action="store_true", help="ignore cached runs")
+    p.add_argument("--seeds", type=int, default=None, metavar="K",
+                   help="run every engine on K packings (packing.seed, +1, ...; replaces the "
+                        "case's ensemble section); engine checks become Welch t-tests")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="ensemble runs on a dask.distributed scheduler (default: local pool)")
+    p.add_argument("--workers", type=int, default=None, help="local pool size for ensemble runs")
     p.set_defaults(func=_cmd_compare)
 
     p = sub.add_parser("report", help="(re)write HTML reports (cases and sweeps) from what is on disk")

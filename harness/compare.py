@@ -2,7 +2,11 @@
 
 Three kinds of check, each stated in the case file (``checks``):
 
-* engine against engine: ``|a - b| <= k sqrt(se_a^2 + se_b^2) + floor``;
+* engine against engine: ``|a - b| <= k sqrt(se_a^2 + se_b^2) + floor`` on one packing
+  (``"method": "combined standard errors"``), both engines analysed from the same steady window
+  (the later of the two starts; ``steady_window`` in comparison.json); over an ensemble of
+  packings (``ensemble:`` in the case or ``--seeds K``) a Welch two-sample t-test on the
+  per-seed values (:mod:`harness.ensemble`);
 * engine against the paper: ``|a - paper| <= band`` (the paper's value and sentence live in
   :mod:`harness.paper`, the band and its reason in the case);
 * engine against a closed form (:mod:`harness.analytic`): relative error <= tolerance.
@@ -57,14 +61,79 @@ def cached_summary(loaded: LoadedCase, engine: str, out: Path) -> Optional[dict]
             return None
     except Exception:
         return None
+    from harness.summary import ANALYSIS_VERSION
+
+    if summary.get("analysis", {}).get("version") != ANALYSIS_VERSION:
+        summary = reanalyse_summary(loaded, path, summary)
     return summary
+
+
+def reanalyse_summary(loaded: LoadedCase, path: Path, summary: dict) -> dict:
+    """A summary made by an older analysis, re-analysed from its trajectory (the run is kept:
+    steps, timings and versions stay) and rewritten at ``path``."""
+    from harness.summary import analyse_trajectory, write_summary
+    from harness.trajectory import Trajectory
+
+    with Trajectory(path.parent / "trajectory.h5") as traj:
+        body = analyse_trajectory(traj, loaded.case.analysis)
+    notes = [n for n in summary.get("notes", []) if not n.startswith(("steady state:", "tracer velocities:", "pair dispersion:"))]
+    new = {**summary, **body}
+    new["notes"] = body["notes"] + [n for n in notes if n not in body["notes"]]
+    write_summary(path, new)
+    return json.loads(path.read_text())
+
+
+#: ``method`` of a single-run engine-against-engine check.
+COMBINED = "combined standard errors: |a - b| <= k sqrt(se_a^2 + se_b^2) + floor"
 
 
 def _value(summary: dict, observable: str) -> tuple[Optional[float], Optional[float], str]:
     entry = summary.get("observables", {}).get(observable)
     if not isinstance(entry, dict):
         return None, None, f"{observable} is not in the summary"
-    return entry.get("value"), entry.get("stderr"), entry.get("reason", "")
+    return (entry.get("value"), entry.get("stderr"),
+            entry.get("reason") or entry.get("stderr_reason") or "")
+
+
+def common_steady_window(loaded: LoadedCase, out: Path, summaries: dict,
+                         case_name: Optional[str] = None, log=print) -> Optional[dict]:
+    """Both engines from one steady window: the later of the two steady-state starts.
+
+    The engine whose steady state starts earlier is re-analysed from its trajectory with
+    ``steady_state_strain`` = the later start (its summary.json on disk is not touched).
+    Returns ``{"start_strain", "starts": {engine: strain}, "reanalysed": [engines],
+    "observables": {engine: observables}}`` (the observables the engine checks use), or None
+    without two engines or steady states."""
+    from harness.summary import _clean, analyse_trajectory
+    from harness.trajectory import Trajectory
+
+    if "reference" not in summaries or "yade" not in summaries:
+        return None
+    starts = {}
+    for engine, summ in summaries.items():
+        st = summ.get("analysis", {}).get("steady_state", {}) or {}
+        if st.get("start_strain") is None or st.get("reason"):
+            return None
+        starts[engine] = float(st["start_strain"])
+    later = max(starts.values())
+    out_w = {"start_strain": later, "starts": starts, "reanalysed": [],
+             "rule": "the later of the engines' steady-state starts; the earlier engine is "
+                     "re-analysed from its trajectory from there (its summary.json is unchanged)",
+             "observables": {e: s.get("observables", {}) for e, s in summaries.items()}}
+    settings = loaded.case.analysis
+    if settings.steady_state_strain is not None:
+        out_w["rule"] = "analysis.steady_state_strain of the case (the same for both engines)"
+        return out_w
+    for engine, start in starts.items():
+        if start >= later:
+            continue
+        traj_path = run_directory(out, case_name or loaded.case.name, engine) / "trajectory.h5"
+        log(f"{engine}: re-analysing from strain {later:.4g} (the later steady-state start)")
+        with Trajectory(traj_path) as traj:
+            body = analyse_trajectory(traj, settings.model_copy(update={"steady_state_strain": later}))
+        out_w["observables"][engine] = _clean(body["observables"])
+        out_w["reanalysed"].append(engine)
+    return out_w
 
 
 def _check(observable: str, engine: str, against: str, value, expected, tolerance: str,
@@ -78,21 +147,27 @@ def _check(observable: str, engine: str, against: str, value, expected, toleranc
     return d
 
 
-def engine_checks(loaded: LoadedCase, summaries: dict) -> list[dict]:
+def engine_checks(loaded: LoadedCase, summaries: dict, window: Optional[dict] = None) -> list[dict]:
+    """Single-run engine-against-engine checks; ``window`` (:func:`common_steady_window`):
+    the observables of both engines from one steady window."""
     out = []
     if "reference" not in summaries or "yade" not in summaries:
         return out
+    obs = {e: {"observables": window["observables"][e]} for e in ("reference", "yade")} \
+        if window is not None else summaries
     for chk in loaded.case.checks.engines:
-        a, sa, ra = _value(summaries["reference"], chk.observable)
-        b, sb, rb = _value(summaries["yade"], chk.observable)
+        a, sa, ra = _value(obs["reference"], chk.observable)
+        b, sb, rb = _value(obs["yade"], chk.observable)
         tol_text = f"k={chk.k:g} x sqrt(se_ref^2 + se_yade^2) + {chk.floor:g}"
         if a is None or b is None or sa is None or sb is None:
             out.append(_check(chk.observable, "reference", "yade", a, b, tol_text, None,
-                              reason="; ".join(r for r in (ra, rb) if r) or "no standard error"))
+                              reason="; ".join(r for r in (ra, rb) if r) or "no standard error",
+                              method=COMBINED))
             continue
         tol = chk.k * math.sqrt(sa * sa + sb * sb) + chk.floor
         out.append(_check(chk.observable, "reference", "yade", a, b, tol_text, abs(a - b) <= tol,
-                          stderr=sa, expected_stderr=sb, tolerance_value=tol, difference=a - b))
+                          stderr=sa, expected_stderr=sb, tolerance_value=tol, difference=a - b,
+                          method=COMBINED))
     return out
 
 
@@ -140,8 +215,17 @@ def analytic_checks(loaded: LoadedCase, out_dir: Path, engines: list[str]) -> li
 
 
 def compare_case(loaded: LoadedCase, out: Path, *, engines: Optional[list[str]] = None,
-                 rerun: bool = False, log=print) -> dict:
-    """Run (or reuse) the engines, evaluate the checks, write comparison.json; returns it."""
+                 rerun: bool = False, log=print, scheduler: Optional[str] = None,
+                 workers: Optional[int] = None) -> dict:
+    """Run (or reuse) the engines, evaluate the checks, write comparison.json; returns it.
+
+    A case with an ``ensemble`` runs through :func:`harness.ensemble.compare_ensemble` (the
+    sweep executor: a local pool of ``workers`` or the dask ``scheduler``)."""
+    if loaded.case.ensemble is not None:
+        from harness.ensemble import compare_ensemble
+
+        return compare_ensemble(loaded, Path(out), engines=engines, rerun=rerun, log=log,
+                                scheduler=scheduler, workers=workers)
     out = Path(out)
     names = [e for e in loaded.case.engines if engines is None or e in engines]
     summaries = {}
@@ -156,7 +240,8 @@ def compare_case(loaded: LoadedCase, out: Path, *, engines: Optional[list[str]] 
         log(f"{engine}: running {loaded.case.name} ...")
         summaries[engine] = run_engine(loaded, engine, out)
         reused[engine] = False
-    checks = engine_checks(loaded, summaries) + paper_checks(loaded, summaries) + \
+    window = common_steady_window(loaded, out, summaries, log=log)
+    checks = engine_checks(loaded, summaries, window) + paper_checks(loaded, summaries) + \
         analytic_checks(loaded, out, names)
     result = {"schema": SCHEMA, "case": loaded.case.name, "case_hash": loaded.hash,
               "tier": loaded.case.tier, "engines": names, "reused": reused,
@@ -164,8 +249,21 @@ def compare_case(loaded: LoadedCase, out: Path, *, engines: Optional[list[str]] 
               "n_checks": len(checks),
               "n_failed": sum(1 for c in checks if c["status"] == "fail"),
               "n_not_computed": sum(1 for c in checks if c["status"] == "not computed")}
+    if window is not None:
+        result["steady_window"] = window_record(window, [c["observable"] for c in checks
+                                                         if c["against"] == "yade"])
     write_json_atomic(out / loaded.case.name / "comparison.json", result)
     return result
+
+
+def window_record(window: dict, observables: list[str]) -> dict:
+    """The JSON record of a common steady window: starts, and the re-analysed values."""
+    rec = {k: window[k] for k in ("start_strain", "starts", "reanalysed", "rule")}
+    rec["values"] = {e: {o: {"value": window["observables"][e].get(o, {}).get("value"),
+                             "stderr": window["observables"][e].get(o, {}).get("stderr")}
+                         for o in observables}
+                     for e in window["reanalysed"]}
+    return rec
 
 
 def _fmt(v, se=None) -> str:
@@ -189,16 +287,25 @@ def format_table(result: dict, summaries: Optional[dict] = None) -> str:
 
 
 def compare_case_cli(case_path: str, out: Path, *, engines: Optional[list[str]] = None,
-                     rerun: bool = False) -> int:
-    """CLI body of ``harness compare``: exit 0 all pass, 1 a check failed, 2 bad input/engine."""
+                     rerun: bool = False, seeds: Optional[int] = None,
+                     scheduler: Optional[str] = None, workers: Optional[int] = None) -> int:
+    """CLI body of ``harness compare``: exit 0 all pass, 1 a check failed, 2 bad input/engine.
+
+    ``seeds``: run an ensemble of that many packings (seeds packing.seed, packing.seed + 1, ...;
+    replaces the case's ``ensemble`` section)."""
     try:
         loaded = load_case(case_path)
+        if seeds is not None:
+            from harness.ensemble import with_seeds
+
+            loaded = with_seeds(loaded, seeds)
     except CaseError as exc:
         for p in exc.problems:
             print(p, file=sys.stderr)
         return EXIT_BAD
     try:
-        result = compare_case(loaded, out, engines=engines, rerun=rerun)
+        result = compare_case(loaded, out, engines=engines, rerun=rerun, scheduler=scheduler,
+                              workers=workers)
     except EngineError as exc:
         print(f"harness compare: {exc}", file=sys.stderr)
         return EXIT_BAD

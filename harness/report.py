@@ -175,6 +175,17 @@ def read_case(out_dir: Path, case: str) -> CaseFiles:
             traj = sub / "trajectory.h5"
             if traj.is_file():
                 cf.trajectories[str(s.get("engine") or sub.name)] = traj
+    ens = cf.comparison.get("ensemble") if isinstance(cf.comparison, dict) else None
+    if not cf.summaries and isinstance(ens, dict):
+        # an ensemble: the curve figures show the first seed's runs (the strip plot all seeds)
+        for engine, runs in (ens.get("runs") or {}).items():
+            if runs:
+                sub = Path(runs[0].get("dir", ""))
+                s = _read_json(sub / "summary.json", cf.problems)
+                if isinstance(s, dict):
+                    cf.summaries[engine] = s
+                    if (sub / "trajectory.h5").is_file():
+                        cf.trajectories[engine] = sub / "trajectory.h5"
     order = {e: i for i, e in enumerate(ENGINES)}
     cf.summaries = dict(sorted(cf.summaries.items(), key=lambda kv: (order.get(kv[0], 99), kv[0])))
     cf.divergence = _read_json(d / "divergence.json", cf.problems)
@@ -803,6 +814,57 @@ def _trajectory_extras(cf: CaseFiles) -> dict:
     return extra
 
 
+def fig_seeds(comparison: Optional[dict]) -> Optional[Fig]:
+    """Per-seed values of every observable of the ensemble, one small strip plot each, both
+    engines side by side with their ensemble mean and between-seed standard error (None
+    without an ensemble)."""
+    ens = comparison.get("ensemble") if isinstance(comparison, dict) else None
+    if not isinstance(ens, dict) or not ens.get("per_seed"):
+        return None
+    rows = ens["per_seed"]
+    engines = [e for e in ENGINES if any(e in r.get("observables", {}) for r in rows)]
+    wanted = []
+    for c in comparison.get("checks", []):
+        if c.get("observable") not in wanted and isinstance(c.get("per_seed"), dict):
+            wanted.append(c["observable"])
+    if not wanted:
+        return None
+    f = Fig("fig-seeds", "Seeds", f"Per-seed values ({len(ens.get('seeds', []))} packings)",
+            "Each point is one packing (packing.seed); per engine the bar is the ensemble mean with "
+            "its between-seed standard error sd/√K, the thin bar ± the sd across seeds. The "
+            "engine-against-engine checks are Welch t-tests on these values.")
+    ncols = min(4, len(wanted))
+    nrows = int(math.ceil(len(wanted) / ncols))
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(2.1 * ncols, 2.0 * nrows), dpi=100, layout="constrained")
+    axes = fig.subplots(nrows, ncols, squeeze=False).ravel()
+    for ax, obs in zip(axes, wanted):
+        for i, e in enumerate(engines):
+            st = STYLE.get(e, STYLE["reference"])
+            v = np.array([r["observables"].get(e, {}).get(obs, {}).get("value") for r in rows],
+                         dtype=float)
+            v = v[np.isfinite(v)]
+            if v.size == 0:
+                f.notes.append(f"{_label(e)}: no computed {obs}")
+                continue
+            jitter = (np.arange(v.size) - (v.size - 1) / 2) * (0.3 / max(1, v.size))
+            ax.plot(i + jitter, v, ls="none", marker=st["marker"], ms=3.5, color=st["c"][0],
+                    alpha=0.8)
+            if v.size >= 2:
+                sd = float(np.std(v, ddof=1))
+                ax.errorbar([i + 0.3], [v.mean()], yerr=[sd / math.sqrt(v.size)], color="k",
+                            marker="_", ms=10, capsize=3, lw=1.4)
+                ax.errorbar([i + 0.3], [v.mean()], yerr=[sd], color="0.5", lw=0.6)
+        ax.set_xticks(range(len(engines)), [_label(e) for e in engines], fontsize=7)
+        ax.set_xlim(-0.5, len(engines) - 0.2)
+        ax.set_title(obs, fontsize=8)
+        ax.tick_params(axis="y", labelsize=7)
+    for ax in axes[len(wanted):]:
+        ax.set_visible(False)
+    return _finish(f, fig)
+
+
 def case_figures(cf: CaseFiles) -> list[Fig]:
     """The report's figures for one case, in page order."""
     import matplotlib
@@ -812,6 +874,9 @@ def case_figures(cf: CaseFiles) -> list[Fig]:
         figs = [fig_snapshot(cf.summaries, extra), fig_pdfs(cf.summaries), fig_flatness(cf.summaries),
                 fig_spectrum(cf.summaries), fig_path(cf.summaries, extra), fig_dispersion(cf.summaries)]
         div = fig_divergence(cf.divergence)
+        seeds = fig_seeds(cf.comparison)
+    if seeds is not None:
+        figs.insert(0, seeds)
     if div is not None:
         figs.append(div)
     return figs

@@ -36,6 +36,9 @@ from harness.observables.step_flatness import StepFlatness
 from harness.stats import AUTO_BLOCKS, MIN_BLOCKS, Estimate
 
 SCHEMA = "harness.summary/1"
+#: Version of the analysis (the observables and their errors); a cached summary with another
+#: version is re-analysed from its trajectory (:func:`harness.compare.cached_summary`).
+ANALYSIS_VERSION = 2          # 2: errors from the measured correlation time (harness.stats)
 
 
 def _clean(obj: Any) -> Any:
@@ -212,6 +215,7 @@ def analyse_trajectory(traj, settings: Optional[AnalysisSettings] = None,
     if pairs.reason:
         curves["pair_dispersion"]["reason"] = pairs.reason
     analysis = {
+        "version": ANALYSIS_VERSION,
         "units": {"length": "mean diameter D", "time": "shear strain",
                   "velocity": "gdot D"},
         "mean_diameter": mean_diameter(traj),
