@@ -30,6 +30,11 @@ numerics:
   dt_factor: 0.1
   output:
     frame_strain: 0.005
+analysis:
+  # Fit alpha on windows up to 0.15 strain: the steady state (~1.6 strain) then holds 4 or more
+  # independent blocks of twice the longest fitted window, so alpha has a standard error
+  # (harness/stats.py); with the default fit range (windows up to 1 strain) it has none.
+  diffusion_tau_max: 0.15
 checks:
   engines:
     - {observable: solid_fraction, k: 3.0}
