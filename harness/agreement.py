@@ -125,6 +125,118 @@ def run_agreement(loaded: LoadedCase, out: Path, setup: AgreementSetup = Agreeme
     return result
 
 
+# ------------------------------------------------------------- the regimes the cases use
+def _every_step(plan, phases, contacts_every: int = 1, threads: int = 1):
+    return dataclasses.replace(plan, phases=tuple(phases), contacts_every=contacts_every,
+                               variant="exact", threads=threads)
+
+
+def compare_pair(loaded: LoadedCase, plan, init: Path, out_dir: Path, tag: str,
+                 keep: bool = False) -> dict:
+    """Reference and YADE on one plan from one initial state: the divergence curves."""
+    from harness.engines.reference import run_reference
+    from harness.engines.yade import run_yade
+
+    ref = run_reference(loaded, plan, init, out_dir / f"reference_{tag}")
+    yade = run_yade(loaded, plan, init, out_dir / f"yade_{tag}")
+    a, b = _load(ref.trajectory), _load(yade.trajectory)
+    n = min(a["box"].shape[0], b["box"].shape[0])
+    ha, hb = a["box"][:n], b["box"][:n]
+    # the same lattice when the second cell vectors differ by whole first ones
+    k = np.round((ha[:, 0, 1] - hb[:, 0, 1]) / ha[:, 0, 0])
+    shifted = hb.copy()
+    shifted[:, :, 1] += k[:, None] * hb[:, :, 0]
+    out = {"reference_vs_yade": compare_runs(a, b), "flips_reference": flip_steps(a["box"]),
+           "flips_yade": flip_steps(b["box"]),
+           "cell_representation_differs_at": np.flatnonzero(k != 0).tolist(),
+           "max_cell_difference_same_lattice": float(np.abs(ha - shifted).max() / ha[0, 0, 0]),
+           "wall_time_s": {"reference": ref.wall_time_s, "yade": yade.wall_time_s}}
+    if not keep:
+        for t in (ref.trajectory, yade.trajectory):
+            Path(t).unlink()
+    return out
+
+
+def demo_shear_agreement(loaded: LoadedCase, out: Path, steps: int = 2000) -> dict:
+    """The case's own shear phase (its inertial number, servo, ramps and damping) from its own
+    compacted packing (e.g. the demo: 1000 discs, I = 1e-2), ``steps`` steps with a frame each."""
+    from harness.engines.initial import ensure_initial_state
+
+    case_dir = Path(out) / loaded.case.name / "agreement"
+    init = ensure_initial_state(loaded, case_dir)
+    base = make_plan(loaded.case, loaded.hash)
+    shear = next(ph for ph in base.phases if ph.kind == "shear")
+    plan = _every_step(base, [dataclasses.replace(shear, steps=int(steps), frame_every=1)],
+                       contacts_every=10)
+    res = compare_pair(loaded, plan, init, case_dir, "case_shear")
+    res.update({"scenario": "the case's shear phase from its compacted packing", "steps": steps,
+                "shear_rate": shear.shear_rate, "damping": shear.damping})
+    return res
+
+
+def prologue_flip_state(presheared: Path, path: Path) -> Path:
+    """The presheared state with H01 moved by one whole H00 (the same lattice, H01/H00 beyond
+    1/2): the first step's cell prologue must flip it back, before any force is computed."""
+    from reference_engine.state import load_initial_state, save_initial_state
+
+    st = load_initial_state(presheared)
+    cell = st.cell.copy()
+    cell[0, 1] += cell[0, 0] if cell[0, 1] / cell[0, 0] < 0 else -cell[0, 0]
+    st = dataclasses.replace(st, cell=cell, meta={**st.meta, "prologue_flip": True})
+    save_initial_state(path, st)
+    return path
+
+
+def prologue_flip_agreement(loaded: LoadedCase, out: Path, steps: int = 1000,
+                            setup: AgreementSetup = AgreementSetup()) -> dict:
+    """The agreement scenario (iso servo, then shear under the sigma_yy servo) started from a
+    cell whose H01/H00 is beyond 1/2, so that the very first prologue flips it."""
+    case_dir = Path(out) / loaded.case.name / "agreement"
+    case_dir.mkdir(parents=True, exist_ok=True)
+    pre = sheared_initial_state(loaded, case_dir / "initial_state.npz")
+    init = prologue_flip_state(pre, case_dir / "initial_state_prologue_flip.npz")
+    base = make_plan(loaded.case, loaded.hash)
+    p0 = float(loaded.case.protocol.pressure or 0.0)
+    lam = setup.dampings[0]
+    plan = _every_step(base, [
+        PhasePlan("compaction", setup.compaction_steps, 1, lam, p0, setup.strain_rate_max, setup.gain),
+        PhasePlan("shear", steps - setup.compaction_steps, 1, lam, p0, setup.strain_rate_max,
+                  setup.gain, setup.shear_rate, "servo")])
+    res = compare_pair(loaded, plan, init, case_dir, "prologue_flip")
+    res.update({"scenario": "first step flips the cell in its prologue", "steps": steps})
+    return res
+
+
+def threaded_against_serial(loaded: LoadedCase, out: Path, steps: int = 400,
+                            threads: int = 2) -> dict:
+    """The reference engine's threaded flavour against its serial one on the agreement
+    scenario: the largest position and velocity differences (0 when bitwise equal)."""
+    from harness.engines.reference import run_reference
+
+    case_dir = Path(out) / loaded.case.name / "agreement"
+    case_dir.mkdir(parents=True, exist_ok=True)
+    init = sheared_initial_state(loaded, case_dir / "initial_state.npz")
+    base = make_plan(loaded.case, loaded.hash)
+    setup = AgreementSetup()
+    p0 = float(loaded.case.protocol.pressure or 0.0)
+    phases = [PhasePlan("compaction", setup.compaction_steps, 1, 0.2, p0, setup.strain_rate_max, setup.gain),
+              PhasePlan("shear", steps - setup.compaction_steps, 1, 0.2, p0, setup.strain_rate_max,
+                        setup.gain, setup.shear_rate, "servo")]
+    runs = {}
+    for t in (1, threads):
+        r = run_reference(loaded, _every_step(base, phases, threads=t), init,
+                          case_dir / f"reference_threads_{t}")
+        runs[t] = _load(r.trajectory)
+        Path(r.trajectory).unlink()
+    a, b = runs[1], runs[threads]
+    return {"threads": threads, "steps": steps,
+            "max_abs_dx": float(np.abs(a["pos"] - b["pos"]).max()),
+            "max_abs_dv": float(np.abs(a["vel"] - b["vel"]).max()),
+            "same_contacts": a["contacts"] == b["contacts"],
+            "same_cells": bool(np.array_equal(a["box"], b["box"])),
+            "flips": flip_steps(a["box"])}
+
+
 def main(argv: Optional[list[str]] = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m harness.agreement", description=__doc__.splitlines()[0])
     ap.add_argument("case")
