@@ -255,7 +255,10 @@ class Analysis(_Model):
     spectrum_k_max: PositiveFloat = Field(0.5, description="Fit range end [1/D].")
     diffusion_tau_min: Optional[PositiveFloat] = Field(None, description="Fit range start [strain]; None: tau_min.")
     diffusion_tau_max: Optional[PositiveFloat] = Field(None, description="Fit range end [strain]; None: tau_max.")
-    n_blocks: int = Field(8, ge=2, le=1000, description="Blocks over strain for standard errors [-].")
+    n_blocks: int = Field(8, ge=2, le=1000, description=(
+        "Fewest time origins a window needs [-]; the standard errors choose their blocks from "
+        "the data (harness/stats.py: 2 tau_int and twice the window); 'fixed' errors in the "
+        "observables' Python API use this many blocks."))
 
 
 # ---------------------------------------------------------------------------------------- checks

@@ -16,6 +16,30 @@ generalisation. The estimate itself is ``f(T)`` (not bias-corrected). The error 
 block is much longer than the correlation time of the series; ``tests/test_stats.py`` measures
 the coverage on AR(1) replicas.
 
+Block length from the data (:func:`auto_jackknife`, what the summaries use). A fixed number of
+blocks is wrong whenever a block is not much longer than the series' correlation time (or than
+the window of a windowed statistic, whose time origins overlap). So every estimate keeps its
+sums per frame, or per fine block of window origins (FINE_BLOCKS), and:
+
+1. the delete-one-sample replicates ``theta_-j`` give the influence series of the estimate
+   (its linearisation: ratios and fits included);
+2. its integrated autocorrelation time ``tau_int`` is Sokal's automatic-window estimate (stop at
+   the first ``M >= 5 tau(M)``, Wolff's 2004 correction of the mean-subtraction bias), taken as
+   the largest over copies averaged in blocks of 1, 2, 4, ... samples (Flyvbjerg-Petersen
+   blocking; a slow component with a small share of the variance but most of the integrated
+   variance is otherwise cut off by the window);
+3. ``se^2 = 2 tau_int x`` (the jackknife variance of uncorrelated samples), the Gamma method
+   of Wolff applied to the jackknife linearisation;
+4. an independent block spans ``max(2 tau_int, 2 x longest window)``; with fewer than
+   MIN_BLOCKS such blocks in the steady state there is no standard error: ``stderr`` is None and
+   ``stderr_reason`` says why (the value is still given).
+
+The JSON of such an estimate names the method (``error_method``) and carries ``n_blocks``
+(independent blocks), ``block_strain``, ``tau_int`` (samples), ``tau_int_strain``,
+``sokal_window``, ``min_block_strain``. Coverage on AR(1) with tau_int = 200 samples over 10
+tau_int, on a slow component and on overlapping windows: ``tests/test_stats.py``; on fractional
+Brownian motion: ``benchmarks/bench_fbm_errors.py``.
+
 Steady state (:func:`mser`): MSER-5 (White 1997; Franklin & White 2008) — batch the series in
 means of 5 and truncate the first ``d`` batches where ``d`` minimises
 ``sum_{j>d} (Z_j - mean_{j>d} Z)^2 / (n - d)^2`` over ``d <= n/2``.
