@@ -32,6 +32,13 @@ def _tiny(engines=("reference",), strain=0.12, ensemble=None, **analysis) -> str
     return yaml.safe_dump(d, sort_keys=False)
 
 
+@pytest.fixture(autouse=True)
+def _numba_threads_env(monkeypatch):
+    """Runs executed in this process (one worker) set NUMBA_NUM_THREADS=1 like pool workers;
+    restore the environment so that later tests can still start threaded runs."""
+    monkeypatch.delenv("NUMBA_NUM_THREADS", raising=False)
+
+
 # ------------------------------------------------------------------------------ case section
 def test_ensemble_section_errors_name_the_line_and_field():
     text = _tiny(ensemble={"seeds": [1, 2], "n_seeds": 3})

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 from scipy.spatial import cKDTree
 
 from harness.observables import (NonAffineDisplacement, NotComputedError, PackingStructure,
@@ -463,10 +464,10 @@ def _loaded_case():
     from harness.caseio import parse_case
 
     root = Path(__file__).resolve().parent.parent
-    text = (root / "cases" / "ci_small.yaml").read_text()
-    text += ("analysis:\n  steady_state_strain: 0.2\n  tau_max: 0.5\n  n_tau: 10\n"
-             "  flatness_long_tau: 0.2\n  n_blocks: 8\n")
-    return parse_case(text, "ci_small.yaml")
+    data = yaml.safe_load((root / "cases" / "ci_small.yaml").read_text())
+    data["analysis"] = {"steady_state_strain": 0.2, "tau_max": 0.5, "n_tau": 10,
+                        "flatness_long_tau": 0.2, "n_blocks": 8}
+    return parse_case(yaml.safe_dump(data, sort_keys=False), "ci_small.yaml")
 
 
 def _info(path, n, steps=1000):
