@@ -26,7 +26,7 @@ checks:
   analytic:
     - quantity: contact_duration
       tolerance: 1.0e-3
-      source: "pi/2 (1/w+ + 1/w-), w+- = sqrt((1 +- lambda) kn/m*): YADE NewtonIntegrator damping (yade_notes 2)"
+      source: "pi/2 (1/w+ + 1/w-), w+- = sqrt((1 +- lambda) kn/m*): YADE NewtonIntegrator damping (docs/yade_step.md §2)"
     - quantity: restitution_coefficient
       tolerance: 1.0e-3
       source: "sqrt((1 - lambda)/(1 + lambda)) for a linear spring with non-viscous damping"

@@ -93,7 +93,7 @@ class GeneratedPacking(_Model):
     aspect_ratio: float = Field(
         1.0, ge=0.9, le=2.0,
         description="Cell height/width [-]. Above 0.866 YADE's flip rule only ever flips the "
-                    "second cell vector (yade_notes 6.5); 0.9 keeps a margin.")
+                    "second cell vector (docs/yade_step.md §6.5); 0.9 keeps a margin.")
 
 
 class Body(_Model):
@@ -118,7 +118,7 @@ Packing = Annotated[Union[GeneratedPacking, ExplicitPacking], Field(discriminato
 
 # -------------------------------------------------------------------------------------- material
 class Material(_Model):
-    """Linear spring-dashpot-free contact law of YADE's FrictPhys (yade_notes 4-5)."""
+    """Linear spring-dashpot-free contact law of YADE's FrictPhys (docs/yade_step.md §4-§5)."""
 
     density: PositiveFloat = Field(description="Solid density rho [mass/length^3]; disc mass rho*pi*r^2*t.")
     thickness: PositiveFloat = Field(1.0, description="Disc thickness t [length] (a mass scale only).")
@@ -249,7 +249,7 @@ class Numerics(_Model):
 
 # -------------------------------------------------------------------------------------- analysis
 class Analysis(_Model):
-    """Settings of the observables (DESIGN 3). Strains are dimensionless, lengths in mean diameters."""
+    """Settings of the observables (docs/observables.md). Strains are dimensionless, lengths in mean diameters."""
 
     steady_state_strain: Optional[float] = Field(
         None, ge=0, allow_inf_nan=False,
@@ -271,7 +271,10 @@ class Analysis(_Model):
     spectrum_k_max: PositiveFloat = Field(0.5, description="Fit range end [1/D].")
     diffusion_tau_min: Optional[PositiveFloat] = Field(None, description="Fit range start [strain]; None: tau_min.")
     diffusion_tau_max: Optional[PositiveFloat] = Field(None, description="Fit range end [strain]; None: tau_max.")
-    n_blocks: int = Field(8, ge=2, le=1000, description="Blocks over strain for standard errors [-].")
+    n_blocks: int = Field(8, ge=2, le=1000, description=(
+        "Fewest time origins a window needs [-]; the standard errors choose their blocks from "
+        "the data (harness/stats.py: 2 tau_int and twice the window); 'fixed' errors in the "
+        "observables' Python API use this many blocks."))
 
 
 # ---------------------------------------------------------------------------------------- checks
@@ -307,6 +310,34 @@ class Checks(_Model):
     analytic: list[AnalyticCheck] = Field(default_factory=list, description="Engine against closed form.")
 
 
+# -------------------------------------------------------------------------------------- ensemble
+#: Two-sided level of the engine-against-engine test over an ensemble.
+ENSEMBLE_LEVEL = 0.01
+
+
+class Ensemble(_Model):
+    """The same case from several packings (``packing.seed`` varied): every engine runs each
+    packing, and engine-against-engine checks become Welch two-sample tests on the per-seed
+    values (``harness compare CASE --seeds K`` gives ``n_seeds: K`` from the command line)."""
+
+    seeds: Optional[list[Annotated[int, Field(ge=0, le=2**63 - 1)]]] = Field(
+        None, min_length=2, max_length=256, description="Packing seeds, one run per engine each.")
+    n_seeds: Optional[int] = Field(None, ge=2, le=256,
+                                   description="Number of packings: seeds first_seed, first_seed + 1, ...")
+    first_seed: Optional[int] = Field(None, ge=0, le=2**63 - 1,
+                                      description="First seed with n_seeds; None: packing.seed.")
+    level: float = Field(ENSEMBLE_LEVEL, gt=0, lt=0.5, allow_inf_nan=False,
+                         description="Two-sided level of the engine-against-engine Welch test [-]: "
+                                     "a check fails when p < level.")
+
+    def seed_list(self, packing_seed: int) -> list[int]:
+        """The seeds of the ensemble."""
+        if self.seeds is not None:
+            return list(self.seeds)
+        first = packing_seed if self.first_seed is None else self.first_seed
+        return [first + i for i in range(int(self.n_seeds or 0))]
+
+
 # ------------------------------------------------------------------------------------------ case
 class Case(_Model):
     """One benchmark case (a YAML file in ``cases/``)."""
@@ -322,6 +353,8 @@ class Case(_Model):
     numerics: Numerics = Field(description="Time step and output.")
     analysis: Analysis = Field(default_factory=Analysis, description="Observable settings.")
     checks: Checks = Field(default_factory=Checks, description="Checks of the comparison.")
+    ensemble: Optional[Ensemble] = Field(
+        None, description="Run every engine on several packings (packing.seed varied); None: one.")
 
 
 # ----------------------------------------------------------------------------- derived quantities
@@ -444,7 +477,7 @@ def minimum_cell_size(case: Case) -> float:
 
     The reference engine needs every pair to have a unique image within the cutoff
     ``2 r_max + skin``, i.e. a cell wider than twice that. YADE's collider throws when a body's
-    swept box spans more than half the cell (yade_notes 6.4): with the sheared-box enlargement at
+    swept box spans more than half the cell (docs/yade_step.md §6.4): with the sheared-box enlargement at
     |H_xy/H_xx| <= 1/2 (factor 1.125 on the half size) and its sweep (YADE's default verletDist,
     half the smallest radius, see harness.run_plan), that is ``4 (1.125 r_max + r_min/2)``.
     """
@@ -543,6 +576,20 @@ def cross_field_problems(case: Case) -> list[tuple[tuple, str]]:
                     f"must be < diffusion_tau_max = {a.diffusion_tau_max:g} (found {a.diffusion_tau_min:g})"))
     if len(set(case.engines)) != len(case.engines):
         out.append((("engines",), "an engine is listed twice"))
+    e = case.ensemble
+    if e is not None:
+        if (e.seeds is None) == (e.n_seeds is None):
+            out.append((("ensemble",), "give exactly one of seeds and n_seeds"))
+        if e.seeds is not None and len(set(e.seeds)) != len(e.seeds):
+            out.append((("ensemble", "seeds"), "a seed is listed twice"))
+        if e.seeds is not None and e.first_seed is not None:
+            out.append((("ensemble", "first_seed"), "only with n_seeds; remove it or use n_seeds"))
+        if not isinstance(p, GeneratedPacking):
+            out.append((("ensemble",), "an ensemble varies packing.seed: it needs a generated "
+                                       "packing (packing.kind: generated)"))
+        if case.checks.analytic:
+            out.append((("ensemble",), "analytic checks compare one scene with a closed form; "
+                                       "remove the ensemble or the analytic checks"))
     if case.checks.engines and len(set(case.engines)) < 2:
         out.append((("checks", "engines"), "engine-against-engine checks need both engines in 'engines'"))
     return out

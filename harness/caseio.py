@@ -86,6 +86,7 @@ class LoadedCase:
 # default (bursts of the tracer windows, the pdf windows) is what the engine and analysis
 # versions record, not the case.
 HASH_NEUTRAL_DEFAULTS: dict[tuple[str, ...], object] = {
+    ("ensemble",): None,
     ("numerics", "strain_per_step"): None,
     ("numerics", "output", "bursts_every"): 10,
     ("analysis", "pdf_taus"): [1e-3, 1e-1],

@@ -1,7 +1,7 @@
 """The paper's numbers, written once, each with the sentence it comes from.
 
 F. Radjai and S. Roux, "Turbulent-like fluctuations in quasistatic flow of granular media",
-Phys. Rev. Lett. 89, 064302 (2002); full text in ``../shared/paper/``. The figures carry no data,
+Phys. Rev. Lett. 89, 064302 (2002); the sentences used are quoted in docs/observables.md §3.10. The figures carry no data,
 so only the values stated in the text are here.
 """
 from __future__ import annotations

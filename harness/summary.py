@@ -1,6 +1,6 @@
 """``summary.json``: one engine run reduced to the observables, from ``trajectory.h5`` alone.
 
-Layout (DESIGN 4, extended; every scalar is ``{"value", "stderr", ...}`` or, when it cannot be
+Layout (docs/architecture.md §4.4; every scalar is ``{"value", "stderr", ...}`` or, when it cannot be
 computed, ``{"value": null, "stderr": null, "reason": "..."}``; no NaN anywhere)::
 
     {"schema": "harness.summary/1", "case", "engine", "engine_version", "n_particles", "steps",
@@ -41,9 +41,13 @@ import numpy as np
 
 from harness.atomic import write_json_atomic
 from harness.case import Analysis as AnalysisSettings
-from harness.stats import JACKKNIFE, Estimate
+from harness.stats import AUTO_BLOCKS, JACKKNIFE, MIN_BLOCKS, Estimate
 
 SCHEMA = "harness.summary/1"
+#: Version of the analysis (the observables and their errors); a cached summary with another
+#: version is re-analysed from its trajectory (:func:`harness.compare.cached_summary`).
+ANALYSIS_VERSION = 3          # 2: errors from the measured correlation time (harness.stats);
+                              # 3: bursts, direct-sum spectrum, homogeneity (issue 12)
 # fixed analysis windows (not case settings: a new case field changes every case hash):
 SPECTRUM_TAUS = (1e-3, 1e-1)        # tracer windows of the spectrum [strain] (paper Fig. 4: any tau)
 HOMOGENEITY_WINDOW = 0.5            # strain per window of the homogeneity check
@@ -152,7 +156,8 @@ def analyse_trajectory(traj, settings: Optional[AnalysisSettings] = None,
                 "y_stderr": fse["y"], "mean": fl["mean"], "mean_stderr": fse["mean"],
                 "source": [str(x) for x in tracers.source],
                 "n_origins": tracers.n_origins, "block_strain": tracers.block_strain,
-                "error_method": JACKKNIFE, "n_blocks": nb}
+                "error_method": AUTO_BLOCKS, "n_blocks": tracers.n_independent_blocks,
+                "tau_int_strain": tracers.tau_int_strain}
     if tracers.reason:
         flatness["reason"] = tracers.reason
     spec_beta = spectrum.beta.to_dict()
@@ -255,14 +260,18 @@ def analyse_trajectory(traj, settings: Optional[AnalysisSettings] = None,
     if pairs.reason:
         curves["pair_dispersion"]["reason"] = pairs.reason
     analysis = {
+        "version": ANALYSIS_VERSION,
         "units": {"length": "mean diameter D", "time": "shear strain",
                   "velocity": "gdot D"},
         "mean_diameter": mean_diameter(traj),
         "steady_state": steady.to_dict(traj),
-        "errors": {"method": JACKKNIFE, "n_blocks": nb,
+        "errors": {"method": AUTO_BLOCKS, "n_blocks": nb, "min_blocks": MIN_BLOCKS,
                    "interval": "value +- t_{0.975, n_blocks-1} * stderr (ci95)",
-                   "blocks": "contiguous, equal numbers of frames / contact frames / window "
-                             "origins; block_strain gives the strain one block spans"},
+                   "blocks": "per estimate: its influence series over frames (or fine blocks "
+                             "of window origins), tau_int from it; n_blocks independent blocks "
+                             "of block_strain = max(2 tau_int, 2 x longest window); the "
+                             "analysis setting n_blocks is the fewest window origins a window "
+                             "needs"},
         "nonaffine_source": na.source_used,
         "spectrum_source": spectrum.source_used,
         "settings": a.model_dump(mode="json"),

@@ -1,4 +1,4 @@
-"""Trajectory format v1: ``trajectory.h5``, one format for both engines (DESIGN 4).
+"""Trajectory format v1: ``trajectory.h5``, one format for both engines (docs/architecture.md §4.6).
 
 Layout (H5MD 1.1 conventions; time-dependent elements are groups with ``step``, ``time`` and
 ``value`` datasets, time-independent ones plain datasets)::

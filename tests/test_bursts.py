@@ -115,18 +115,27 @@ def test_burst_and_frame_windows_form_one_flatness_and_dispersion_curve(tmp_path
     with Trajectory(path) as traj:
         tv = TracerVelocities(tau_max=1.0, n_tau=10, steady=0.0).compute(traj)
         pd = PairDispersion(tau_max=1.0, n_tau=10, steady=0.0, nonaffine=tv.nonaffine,
-                            bursts=tv.bursts, fit_tau_min=tau_step, fit_tau_max=0.3).compute(traj)
+                            bursts=tv.bursts, fit_tau_min=tau_step, fit_tau_max=0.1).compute(traj)
         sd = SingleParticleDispersion(tau_max=1.0, n_tau=10, nonaffine=tv.nonaffine,
-                                      tracers=tv, fit_tau_min=tau_step, fit_tau_max=0.3).compute(traj)
+                                      tracers=tv, fit_tau_min=tau_step, fit_tau_max=0.1).compute(traj)
+        # a fit up to 0.3 strain in 1.6 strain of steady state: no four independent blocks of
+        # twice the longest window, so no error (the value is still there)
+        long = PairDispersion(tau_max=1.0, n_tau=10, steady=0.0, nonaffine=tv.nonaffine,
+                              bursts=tv.bursts, fit_tau_min=tau_step, fit_tau_max=0.3).compute(traj)
     src = list(tv.source)
     assert src[:len(lags)] == ["bursts"] * len(lags) and set(src[len(lags):]) == {"frames"}
     np.testing.assert_allclose(tv.tau[:len(lags)], np.array(lags) * tau_step)
     m = tv.tau / tau_step                        # window in steps
     n = traj_n = 800
     c_n = ((1 - 1 / n) ** 4 + (n - 1) / n ** 4) / (1 - 1 / n) ** 2
+    assert abs(long.alpha.value - 0.5) < 0.02 and long.alpha.stderr is None
+    assert "blocks < 4" in long.alpha.reason
     for c in ("x", "y"):
         F, se = tv.flatness[c], tv.flatness_stderr[c]
-        assert np.all(np.abs(F - 3.0 / m * c_n) < 4 * se), (c, F, 3.0 / m)
+        # an error where 4 independent blocks of twice the window fit in 1.6 strain
+        has_error = np.isfinite(se)
+        assert has_error.sum() >= 8 and not has_error[tv.tau > 0.2 + 1e-9].any(), (c, se)
+        assert np.all(np.abs(F - 3.0 / m * c_n)[has_error] < 4 * se[has_error]), (c, F, 3.0 / m)
     assert tv.flatness_at(None).extra["source"] == "bursts" and tv.flatness_at(None).extra["tau"] == tau_step
     # <d^2> = 2 b^2 m (Laplace variance), particle mean removed: * (1 - 1/N)
     short = tv.tau <= 0.1                        # longer windows: few independent origins
@@ -137,9 +146,15 @@ def test_burst_and_frame_windows_form_one_flatness_and_dispersion_curve(tmp_path
         assert disp.source[0] == "bursts" and disp.tau[0] == pytest.approx(tau_step)
         assert abs(disp.alpha.value - 0.5) < 3 * disp.alpha.stderr + 0.01
         sl = disp.local_slope
-        assert sl["tau"].size >= 8 and np.all(np.abs(sl["slope"] - 0.5) < 4 * sl["stderr"] + 0.02)
+        ok = np.isfinite(sl["stderr"])
+        assert sl["tau"].size >= 8 and ok.sum() >= 6
+        assert np.all(np.abs(sl["slope"] - 0.5)[ok] < 4 * sl["stderr"][ok] + 0.02)
         rows = [r for r in disp.alpha_per_decade if r["value"] is not None]
-        assert rows and all(abs(r["value"] - 0.5) < 4 * r["stderr"] + 0.02 for r in rows)
+        with_error = [r for r in rows if r["stderr"] is not None]
+        assert len(with_error) >= 2
+        assert all(abs(r["value"] - 0.5) < 4 * r["stderr"] + 0.02 for r in with_error)
+        assert all(abs(r["value"] - 0.5) < 0.05 and "blocks < 4" in r["stderr_reason"]
+                   for r in rows if r["stderr"] is None)
         assert all(r["reason"].startswith("not computed:") for r in disp.alpha_per_decade
                    if r["value"] is None)
 

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 from scipy.spatial import cKDTree
 
 from harness.observables import (NonAffineDisplacement, NotComputedError, PackingStructure,
@@ -56,8 +57,16 @@ def test_gaussian_tracer_velocities_have_zero_flatness(tmp_path):
     fr = tv.source == "frames"
     assert list(tv.source[:1]) == ["step"] and fr[1:].all()
     assert tv.lags[fr][0] == 1 and tv.tau[-1] == pytest.approx(1.0)
+    # windows with four independent blocks of twice the window (4 strain of steady state) have
+    # an error; the longer ones say why they have none
+    has_error = 4 * 2 * tv.tau <= 4.0 + 1e-9
     for c in ("x", "y"):
-        assert np.all(np.abs(F[c]) < 4 * se[c]), c
+        assert np.all(np.abs(F[c][has_error]) < 4 * se[c][has_error]), c
+        assert np.all(np.isnan(se[c][~has_error])), c
+    assert has_error.sum() >= 6 and (~has_error).sum() >= 1
+    longest = tv.flatness_at(1.0)
+    assert longest.value is not None and longest.stderr is None
+    assert "blocks < 4" in longest.to_dict()["stderr_reason"]
     short = tv.flatness_at(None)
     assert short.extra["source"] == "step" and short.extra["component"] == "y"
     assert abs(short.value) < 3 * short.stderr and short.stderr < 0.02
@@ -83,8 +92,10 @@ def test_laplace_tracer_velocities_have_flatness_3_over_lag(tmp_path):
     F, se = tv.flatness, tv.flatness_stderr
     print("Laplace F_y:", np.round(F["y"][fr], 3), "\nexpected:   ", np.round(expected, 3),
           "\nse:         ", np.round(se["y"][fr], 3))
+    has_error = np.isfinite(se["y"][fr])
+    assert has_error.sum() >= 6
     for c in ("x", "y"):
-        assert np.all(np.abs(F[c][fr] - expected) < 4 * se[c][fr]), c
+        assert np.all(np.abs(F[c][fr] - expected)[has_error] < 4 * se[c][fr][has_error]), c
     one = tv.flatness_at(0.01)   # one frame: F of v_y, x beside
     assert abs(one.value - expected[0]) < 3 * one.stderr and one.stderr < 0.1
     assert one.extra["x"] == pytest.approx(F["x"][fr][0])
@@ -94,8 +105,12 @@ def test_laplace_tracer_velocities_have_flatness_3_over_lag(tmp_path):
 def test_random_walks_give_alpha_one_half(tmp_path):
     path = _walk_file(tmp_path, "walk.h5", 500, 401, 0.005, lambda r, s: 0.03 * r.normal(size=s))
     with Trajectory(path) as traj:
-        pd = PairDispersion(tau_max=1.0, n_tau=15, steady=0.0).compute(traj)
-        sd = SingleParticleDispersion(tau_max=1.0, n_tau=15, steady=0.0).compute(traj)
+        pd = PairDispersion(tau_max=0.2, n_tau=15, steady=0.0).compute(traj)
+        sd = SingleParticleDispersion(tau_max=0.2, n_tau=15, steady=0.0).compute(traj)
+        # windows up to 1 strain in 2 strain of steady state: no four independent blocks of
+        # twice the longest window, so no error (the value is still there)
+        long = PairDispersion(tau_max=1.0, n_tau=15, steady=0.0).compute(traj).alpha
+    assert abs(long.value - 0.5) < 0.03 and long.stderr is None and "blocks < 4" in long.reason
     print(f"random walk: alpha pairs {pd.alpha.value:.4f} +- {pd.alpha.stderr:.4f}, "
           f"single {sd.alpha.value:.4f} +- {sd.alpha.stderr:.4f}")
     for est in (pd.alpha, pd.alpha_x, pd.alpha_y, sd.alpha, sd.alpha_x, sd.alpha_y):
@@ -374,10 +389,10 @@ def _loaded_case():
     from harness.caseio import parse_case
 
     root = Path(__file__).resolve().parent.parent
-    text = (root / "cases" / "ci_small.yaml").read_text()
-    text += ("analysis:\n  steady_state_strain: 0.2\n  tau_max: 0.5\n  n_tau: 10\n"
-             "  flatness_long_tau: 0.2\n  n_blocks: 8\n")
-    return parse_case(text, "ci_small.yaml")
+    data = yaml.safe_load((root / "cases" / "ci_small.yaml").read_text())
+    data["analysis"] = {"steady_state_strain": 0.2, "tau_max": 0.5, "n_tau": 10,
+                        "flatness_long_tau": 0.2, "n_blocks": 8}
+    return parse_case(yaml.safe_dump(data, sort_keys=False), "ci_small.yaml")
 
 
 def _info(path, n, steps=1000):
@@ -404,7 +419,12 @@ def test_summary_layout_and_json(tmp_path):
     for key in ("solid_fraction", "coordination", "coordination_nonrattler", "friction_coefficient",
                 "flatness_short", "flatness_long", "spectral_exponent", "diffusion_exponent",
                 "diffusion_exponent_single"):
-        assert isinstance(o[key]["value"], float) and isinstance(o[key]["stderr"], float), key
+        assert isinstance(o[key]["value"], float), key
+        # an error, or a reason for its absence (windows too long for 4 independent blocks)
+        assert isinstance(o[key]["stderr"], float) or "blocks < 4" in o[key]["stderr_reason"], key
+        assert o[key]["error_method"] and "tau_int" in o[key] and "n_blocks" in o[key], key
+    for key in ("solid_fraction", "friction_coefficient", "flatness_short"):
+        assert isinstance(o[key]["stderr"], float), key
     assert set(o["spectral_exponent"]) >= {"k_min", "k_max", "variants", "without_lowest_mode"}
     # tracer windows of the spectrum: 1e-3 is below this run's frame interval (0.005): a reason
     assert "not computed" in o["spectral_exponent"]["variants"]["tau=0.001"]["reason"]

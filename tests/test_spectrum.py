@@ -96,7 +96,8 @@ def test_tracer_windows_and_reasons(tmp_path):
     below one frame interval is 'not computed' with the reason, never NaN."""
     rng = np.random.default_rng(2)
     radius, s0, l0, h0 = jittered_packing(rng, 600)
-    path = write_synthetic(tmp_path / "w.h5", radius=radius, s0=s0, l0=l0, h0=h0, n_frames=41,
+    # 1.2 strain: four independent blocks of twice the 0.1 window fit (errors from the data)
+    path = write_synthetic(tmp_path / "w.h5", radius=radius, s0=s0, l0=l0, h0=h0, n_frames=121,
                            interval=0.01, increments=lambda k: 0.01 * rng.normal(size=(600, 2)),
                            fluctuation=lambda k, x, c: rng.normal(size=x.shape))
     with Trajectory(path) as traj:
@@ -104,5 +105,6 @@ def test_tracer_windows_and_reasons(tmp_path):
         vs = VelocitySpectrum(steady=0.0, taus=(1e-3, 0.1), nonaffine=na).compute(traj)
     assert "tau=0.001" in vs.field_reasons and "not computed" in vs.field_reasons["tau=0.001"]
     e = vs.variants["tau=0.1"]["with_lowest_mode"]["along"]
+    assert e.stderr is not None and e.n_blocks >= 4
     assert abs(e.value) < 4 * e.stderr + 0.05          # independent increments: white
     assert vs.spectra["tau=0.1"]["tau"] == pytest.approx(0.1)

@@ -82,7 +82,7 @@ def test_two_disc_impact_duration_and_rebound(tmp_path, damping):
     """Linear spring, Cundall non-viscous damping.
 
     Relative coordinate (overlap u, reduced mass m*): YADE scales each body's acceleration by
-    1 - lam*sgn(a.v) (yade_notes 2). With zero total momentum both bodies have the same sign
+    1 - lam*sgn(a.v) (docs/yade_step.md §2). With zero total momentum both bodies have the same sign
     pattern: while compressing a opposes v (factor 1+lam), while restituting a and v agree
     (factor 1-lam). So m* u'' = -(1+lam) kn u, then -(1-lam) kn u:
         u_max = V/w_c,  V_out = w_r u_max  ->  e = V_out/V = sqrt((1-lam)/(1+lam)),

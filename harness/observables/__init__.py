@@ -1,4 +1,4 @@
-"""Engine-agnostic observables of a sheared packing, from ``trajectory.h5`` alone (DESIGN 3).
+"""Engine-agnostic observables of a sheared packing, from ``trajectory.h5`` alone (docs/observables.md).
 
 Both engines pass through exactly this analysis. Lengths are in mean diameters ``D``, times in
 shear strain; only steady-state frames (``phase == 2`` and ``strain >=`` the steady-state start)

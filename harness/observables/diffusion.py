@@ -12,8 +12,13 @@
 * The exponent ``alpha`` of ``lambda ~ tau^alpha``: least squares of ``log lambda`` on
   ``log tau`` over the windows in ``[fit_tau_min, fit_tau_max]`` (fixed in the case before the
   run), for x, y and for ``lambda = sqrt((lambda_x^2 + lambda_y^2)/2)`` (the headline value),
-  with the block jackknife error over time origins (block ``b`` of the burst origins and of the
-  frame origins span about the same strain, so one jackknife runs over windows of both kinds).
+  with the jackknife error over blocks of time origins (block ``b`` of the burst origins and of
+  the frame origins span about the same strain, so one jackknife runs over windows of both kinds).
+  ``errors='auto'`` (the default): fine blocks of origins (at most FINE_BLOCKS) and the error from
+  the integrated autocorrelation time of the jackknife influence series
+  (harness.stats.auto_jackknife), with independent blocks of at least twice the longest window
+  involved; fewer than MIN_BLOCKS such blocks: no error, and a reason. ``errors='fixed'``:
+  ``n_blocks`` contiguous blocks. The values do not depend on the blocks.
   Also per decade (``alpha_per_decade``: each decade ``[10^k, 10^(k+1)]`` with at least
   ``MIN_FIT_POINTS`` windows) and the local slope ``d ln lambda / d ln tau`` between windows at
   least ``SLOPE_DECADES`` apart (``local_slope``), each with its jackknife error.
@@ -30,7 +35,9 @@ from harness.observables._base import Analysis, result
 from harness.observables._moments import choose_lags, displacement_moments, pair_moments
 from harness.observables.bursts import BurstWindows
 from harness.observables.nonaffine import resolve_nonaffine
-from harness.stats import Estimate, estimate_from_jackknife, jackknife, loglog_slope
+from harness.observables.tracers import merge_block_axis, usable_bursts
+from harness.stats import (FINE_BLOCKS, Estimate, auto_jackknife, estimate_from_choice,
+                           estimate_from_jackknife, jackknife, loglog_slope)
 from harness.trajectory import Trajectory
 
 MIN_FIT_POINTS = 3
@@ -49,14 +56,35 @@ class _Dispersion(Analysis):
 
     def __init__(self, tau_min: Optional[float] = None, tau_max: float = 1.0, n_tau: int = 20,
                  fit_tau_min: Optional[float] = None, fit_tau_max: Optional[float] = None,
-                 n_blocks: int = 8, steady: Any = None, nonaffine: Any = None, bursts: Any = None):
+                 n_blocks: int = 8, steady: Any = None, nonaffine: Any = None, bursts: Any = None,
+                 errors: str = "auto"):
         self.tau_min, self.tau_max, self.n_tau = tau_min, float(tau_max), int(n_tau)
         self.fit_tau_min, self.fit_tau_max = fit_tau_min, fit_tau_max
         self.n_blocks = int(n_blocks)
         self.steady, self.nonaffine, self.bursts = steady, nonaffine, bursts
+        self.errors = errors        # 'auto': from the correlation time; 'fixed': n_blocks blocks
 
-    def _bursts(self, traj: Trajectory, st) -> BurstWindows:
-        bw = self.bursts if isinstance(self.bursts, BurstWindows) else BurstWindows(self.n_blocks, None, st)
+    @property
+    def _auto(self) -> bool:
+        return self.errors != "fixed"
+
+    def _n_sum_blocks(self, traj: Trajectory, st, n_origins_longest: int) -> int:
+        """Blocks of origins the sums are kept for ('auto': fine blocks, the same for the frame
+        and the burst windows, none empty; 'fixed': n_blocks)."""
+        if not self._auto:
+            return self.n_blocks
+        cands = [FINE_BLOCKS, int(n_origins_longest)]
+        if isinstance(self.bursts, BurstWindows) and self.bursts.computed:
+            cands.append(self.bursts.n_blocks)
+        elif st.reason is None:
+            n_bursts = usable_bursts(traj, st)
+            if n_bursts >= self.n_blocks:
+                cands.append(n_bursts)
+        return max(self.n_blocks, min(cands))
+
+    def _bursts(self, traj: Trajectory, st, n_blocks: Optional[int] = None) -> BurstWindows:
+        nb = self.n_blocks if n_blocks is None else n_blocks
+        bw = self.bursts if isinstance(self.bursts, BurstWindows) else BurstWindows(nb, None, st)
         if not bw.computed:
             bw.compute(traj)
         self.bursts = bw
@@ -71,10 +99,16 @@ class _Dispersion(Analysis):
         with np.errstate(divide="ignore", invalid="ignore"):
             self._lam = np.sqrt(tot[:, 0:2] / tot[:, 2:3])
         self._lam_se = np.full((nl, 2), np.nan)
+        unit = self._unit
         for li in range(nl):
             s = self._sums[li]
             s = s[s[:, 2] > 0]
-            _, self._lam_se[li], _ = jackknife(s, lambda t: np.sqrt(t[0:2] / t[2]))
+            if self._auto and s.shape[0] >= 2:
+                _, self._lam_se[li], _ = auto_jackknife(
+                    s, lambda t: np.sqrt(t[0:2] / t[2]), unit_strain=unit,
+                    min_block=self._min_block(float(tau[li])))
+            else:
+                _, self._lam_se[li], _ = jackknife(s, lambda t: np.sqrt(t[0:2] / t[2]))
         lo = self.fit_tau_min if self.fit_tau_min is not None else self.tau_min
         lo = float(lo) if lo is not None else (float(tau[0]) if nl else 0.0)
         hi = float(self.tau_max if self.fit_tau_max is None else self.fit_tau_max)
@@ -84,6 +118,15 @@ class _Dispersion(Analysis):
         self._alpha = fit
         self._per_decade = self._decades()
         self._slope = self._local_slopes()
+
+    @property
+    def _unit(self) -> Optional[float]:
+        """Strain spanned by one block of origins of the sums."""
+        return float(self._origin_strain) if self._origin_strain > 0 else None
+
+    def _min_block(self, window: float) -> float:
+        """Twice the window [strain] in blocks of origins (0 when the block strain is unknown)."""
+        return 2.0 * window / self._origin_strain if self._origin_strain > 0 else 0.0
 
     def _fit(self, lo: float, hi: float) -> tuple[dict, Optional[str]]:
         """Estimates of alpha (keys x, y, xy) over [lo, hi], or a reason."""
@@ -103,13 +146,21 @@ class _Dispersion(Analysis):
             lam = _lam_xy(t)
             return np.array([loglog_slope(taus, lam[:, c]) for c in range(3)])
 
-        a, se, _ = jackknife(np.moveaxis(sums, 1, 0), slopes)
         n_samp = int(sums[:, :, 2].sum())
         bstrain = float(self._origin_strain)
         base = {"tau_min": lo, "tau_max": hi, "fit_taus": [float(t) for t in taus]}
-        out = {key: estimate_from_jackknife(a[i], se[i], n_blocks=int(good.sum()), n_samples=n_samp,
-                                            block_strain=bstrain, extra=dict(base))
-               for i, key in enumerate(("x", "y", "xy"))}
+        if self._auto:
+            # independent blocks of at least twice the longest fitted window
+            a, se, ch = auto_jackknife(np.moveaxis(sums, 1, 0), slopes, unit_strain=self._unit,
+                                       min_block=self._min_block(float(taus.max())))
+            out = {key: estimate_from_choice(a[i], se[i], ch[i], n_samples=n_samp, extra=dict(base))
+                   for i, key in enumerate(("x", "y", "xy"))}
+        else:
+            a, se, _ = jackknife(np.moveaxis(sums, 1, 0), slopes)
+            out = {key: estimate_from_jackknife(a[i], se[i], n_blocks=int(good.sum()),
+                                                n_samples=n_samp, block_strain=bstrain,
+                                                extra=dict(base))
+                   for i, key in enumerate(("x", "y", "xy"))}
         if not np.isfinite(a[2]):
             return {}, f"the fit over [{lo:.4g}, {hi:.4g}] strain is not finite (empty windows)"
         return out, None
@@ -127,7 +178,12 @@ class _Dispersion(Analysis):
             row = {"tau_min": lo, "tau_max": hi}
             if why is None:
                 e = fit["xy"]
-                row.update(value=e.value, stderr=e.stderr, n_windows=len(e.extra["fit_taus"]))
+                row.update(value=e.value, stderr=e.stderr, n_windows=len(e.extra["fit_taus"]),
+                           n_blocks=int(e.n_blocks))
+                if e.stderr is None:
+                    row["stderr_reason"] = e.reason or "standard error not computable"
+                if "tau_int_strain" in e.extra:
+                    row["tau_int_strain"] = e.extra["tau_int_strain"]
             else:
                 row.update(value=None, stderr=None, reason=f"not computed: {why}")
             out.append(row)
@@ -136,7 +192,7 @@ class _Dispersion(Analysis):
     def _local_slopes(self) -> dict:
         """d ln lambda / d ln tau between window i and the first window >= SLOPE_DECADES above."""
         tau, sums = self._tau, self._sums
-        mids, vals, ses = [], [], []
+        mids, vals, ses, nbs = [], [], [], []
         if self._reason is None:
             last = -np.inf
             for i in range(tau.size):
@@ -155,11 +211,20 @@ class _Dispersion(Analysis):
                     lam = _lam_xy(t)[:, 2]
                     return np.array([math.log(lam[1] / lam[0]) / dl if np.all(lam > 0) else np.nan])
 
-                v, se, _ = jackknife(np.moveaxis(pair[:, good], 1, 0), slope)
+                if self._auto:
+                    # independent blocks of at least twice the longer window
+                    v, se, ch = auto_jackknife(np.moveaxis(pair[:, good], 1, 0), slope,
+                                               unit_strain=self._unit,
+                                               min_block=self._min_block(float(tau[j])))
+                    nbs.append(int(ch[0].n_blocks))
+                else:
+                    v, se, _ = jackknife(np.moveaxis(pair[:, good], 1, 0), slope)
+                    nbs.append(int(np.count_nonzero(good)))
                 mids.append(math.sqrt(tau[i] * tau[j]))
                 vals.append(float(v[0]))
                 ses.append(float(se[0]))
-        return {"tau": np.array(mids), "slope": np.array(vals), "stderr": np.array(ses)}
+        return {"tau": np.array(mids), "slope": np.array(vals), "stderr": np.array(ses),
+                "n_blocks": np.array(nbs, np.int64)}
 
     # -- results ---------------------------------------------------------------------------------
     @result
@@ -186,12 +251,14 @@ class _Dispersion(Analysis):
 
     @result
     def local_slope(self) -> dict:
-        """{'tau' (geometric mid-points), 'slope', 'stderr'} of d ln lambda / d ln tau (x/y mean)."""
+        """{'tau' (geometric mid-points), 'slope', 'stderr' (NaN: fewer than MIN_BLOCKS
+        independent blocks), 'n_blocks'} of d ln lambda / d ln tau (x/y mean)."""
         return self._slope
 
     @result
     def alpha_per_decade(self) -> list:
-        """[{tau_min, tau_max, value, stderr, n_windows | reason}] per decade of the windows."""
+        """[{tau_min, tau_max, value, stderr, n_windows, n_blocks, [stderr_reason] | reason}]
+        per decade of the windows."""
         return list(self._per_decade)
 
     def _alpha_est(self, key: str) -> Estimate:
@@ -286,11 +353,13 @@ class PairDispersion(_Dispersion):
         if self._reason is None and lags.size == 0:
             self._reason = f"fewer than {self.n_blocks} contact frames usable as window starts"
         self._notes = notes
-        mom = pair_moments(ds, origins, pairs, lags, self.n_blocks)
+        n_long = int(np.count_nonzero(origins + lags.max() <= nf - 1)) if lags.size else 1
+        n_sum = self._n_sum_blocks(traj, st, n_long) if self._reason is None else self.n_blocks
+        mom = pair_moments(ds, origins, pairs, lags, n_sum)
         tau, sums, n_orig = [lags * interval if lags.size else np.zeros(0)], [mom["sums"]], [mom["n_origins"]]
         source = ["frames"] * lags.size
         if self._reason is None:
-            bw = self._bursts(traj, st)
+            bw = self._bursts(traj, st, n_sum)
             if bw.available and bw.n_pairs > 0:
                 keep = bw.tau < interval * (1 - _TOL)
                 tau.insert(0, bw.tau[keep])
@@ -300,11 +369,12 @@ class PairDispersion(_Dispersion):
             else:
                 self._notes.append(f"windows below one frame not measured: {bw.reason or 'no contacts at the burst origins'}")
         self._tau = np.concatenate(tau)
-        self._sums = np.concatenate(sums, axis=0)
+        nb_common = min(p.shape[1] for p in sums)     # a reused BurstWindows may have other blocks
+        self._sums = np.concatenate([merge_block_axis(p, nb_common) for p in sums], axis=0)
         self._n_orig = np.concatenate(n_orig).astype(np.int64)
         self._source = np.array(source, dtype=object)
         strain = traj.strain[frames] if frames.size else np.zeros(1)
-        self._origin_strain = float(strain[-1] - strain[0]) / self.n_blocks if strain.size > 1 else 0.0
+        self._origin_strain = float(strain[-1] - strain[0]) / nb_common if strain.size > 1 else 0.0
         self._finish()
         return self._done()
 
@@ -336,7 +406,8 @@ class SingleParticleDispersion(_Dispersion):
         self._reason = st.reason
         tr = self.tracers
         self._notes = []
-        if tr is not None and tr.computed and tr.nonaffine is na:
+        if (tr is not None and tr.computed and tr.nonaffine is na
+                and getattr(tr, "errors", "auto") == self.errors):
             # displacement windows only: the one-step window of a file without bursts is built
             # from velocities, not from s (the dispersion starts at the bursts, else at one frame)
             keep = tr.source != "step"
@@ -350,11 +421,13 @@ class SingleParticleDispersion(_Dispersion):
             lags, notes = choose_lags(st.interval, nf, lambda m: nf - m, tau_min=self.tau_min,
                                       tau_max=self.tau_max, n_tau=self.n_tau, n_blocks=self.n_blocks)
             self._notes = notes
-            mom = displacement_moments(ds, lags, self.n_blocks, fourth=False)
+            n_sum = (self._n_sum_blocks(traj, st, int(nf - lags.max())) if lags.size
+                     and self._reason is None else self.n_blocks)
+            mom = displacement_moments(ds, lags, n_sum, fourth=False)
             tau, s5, n_orig = [lags * st.interval], [mom["sums"]], [mom["n_origins"]]
             source = ["frames"] * lags.size
             if self._reason is None:
-                bw = self._bursts(traj, st)
+                bw = self._bursts(traj, st, n_sum)
                 if bw.available:
                     keep = bw.tau < st.interval * (1 - _TOL)
                     tau.insert(0, bw.tau[keep])
@@ -362,13 +435,15 @@ class SingleParticleDispersion(_Dispersion):
                     n_orig.insert(0, np.full(int(keep.sum()), bw.n_origins))
                     source = ["bursts"] * int(keep.sum()) + source
             self._tau = np.concatenate(tau)
-            s5 = np.concatenate(s5, axis=0)
+            nb_common = min(p.shape[1] for p in s5)
+            s5 = np.concatenate([merge_block_axis(p, nb_common) for p in s5], axis=0)
             self._n_orig = np.concatenate(n_orig).astype(np.int64)
             self._source = np.array(source, dtype=object)
         if self._reason is None and self._tau.size == 0:
             self._reason = "no window fits in the steady state with enough time origins"
         self._sums = s5[:, :, [0, 1, 4]] if s5.shape[0] else np.zeros((0, self.n_blocks, 3))
         strain = traj.strain[st.frames] if st.frames.size else np.zeros(1)
-        self._origin_strain = float(strain[-1] - strain[0]) / self.n_blocks if strain.size > 1 else 0.0
+        nb_sums = self._sums.shape[1] if self._sums.ndim == 3 else self.n_blocks
+        self._origin_strain = float(strain[-1] - strain[0]) / nb_sums if strain.size > 1 else 0.0
         self._finish()
         return self._done()

@@ -1,4 +1,4 @@
-"""Non-affine (fluctuating) displacements ``ds_i`` along the path (DESIGN 3; paper: delta s).
+"""Non-affine (fluctuating) displacements ``ds_i`` along the path (docs/observables.md §3.4; paper: delta s).
 
 Two sources, same result in mean diameters with the particle mean removed at every frame
 (the paper's ``<delta s> = 0``):

@@ -78,8 +78,12 @@ Fit: least squares of ``log E`` on ``log k`` after averaging both logs in bins o
 1/``bins_per_decade`` decade on ``[k_min, k_max]``, ``k_min`` = ``D/l`` (the paper's range,
 with the single lowest mode) and, as a variant, the second mode (without it). Headline
 ``beta``: one-step field, along the flow, x and y spectra averaged, ``[D/L, k_max]``: the
-paper's definition. Error: block jackknife over frames (time origins) in strain; the leakage
-is removed from the pooled block sums, inside the jackknife.
+paper's definition. Error (``errors='auto'``, the default): the delete-one-frame jackknife
+influence series and its integrated autocorrelation time (harness.stats.auto_jackknife), with
+independent blocks of at least twice the field's window; fewer than MIN_BLOCKS such blocks: no
+error, and a reason. ``errors='fixed'``: block jackknife over ``n_blocks`` contiguous blocks of
+frames (time origins) in strain. Either way the leakage is removed from the pooled sums, inside
+the jackknife, and the value is that of the pooled sums.
 Cost: one ``(Mx+1) x N x (2My+5)`` product per frame and field, ``max_frames`` (32) time origins
 per field, plus the structure factor of 4 frames and one LU factorisation.
 """
@@ -92,7 +96,8 @@ import numpy as np
 
 from harness.observables._base import Analysis, result
 from harness.observables.frames import mean_diameter, resolve_steady
-from harness.stats import Estimate, block_edges, estimate_from_jackknife, jackknife
+from harness.stats import (Estimate, auto_jackknife, block_edges, estimate_from_choice,
+                           estimate_from_jackknife, jackknife)
 from harness.trajectory import Trajectory
 
 MIN_FIT_BINS = 3
@@ -263,7 +268,11 @@ class _FieldSet:
         self.l0.append(l0)
         self.c.append(abs(float(np.linalg.det(cell))) / l0)
 
-    def finish(self, n_blocks: int, k_min: Optional[float], k_max: float, bpd: float) -> None:
+    def finish(self, n_blocks: int, k_min: Optional[float], k_max: float, bpd: float,
+               errors: str = "auto", window: float = 0.0) -> None:
+        """The spectra and the fits. ``errors='auto'``: one sample per frame, the error from
+        their correlation time with independent blocks of at least ``2 window`` [strain];
+        'fixed': ``n_blocks`` contiguous blocks of frames. The values are the same."""
         nf = len(self.power)
         self.n_frames = nf
         self.estimates: dict[str, dict[str, Estimate]] = {}
@@ -322,9 +331,17 @@ class _FieldSet:
         ea, ec = spectra(tot)
         self.E = {"along_x": ea[:, 0], "along_y": ea[:, 1], "along": ea.mean(axis=1),
                   "across_x": ec[:, 0], "across_y": ec[:, 1], "across": ec.mean(axis=1)}
-        theta, se, _ = jackknife(sums, betas)
         st = np.asarray(self.strain)
         bstrain = float((st[-1] - st[0]) * nf / max(1, nf - 1) / nb) if nf > 1 else None
+        choices = None
+        if errors != "fixed":
+            # frames are not evenly spaced after thinning only at the ends: the mean spacing
+            unit = float((st[-1] - st[0]) / (nf - 1)) if nf > 1 and st[-1] > st[0] else None
+            _, se, choices = auto_jackknife(flat, betas, unit_strain=unit,
+                                            min_block=2.0 * window / unit if unit else 0.0)
+            theta = betas(tot)          # the value from the same pooled sums as 'fixed'
+        else:
+            theta, se, _ = jackknife(sums, betas)
         i = 0
         for variant, (kmin0, kmin1) in kmins.items():
             self.estimates[variant] = {}
@@ -339,6 +356,9 @@ class _FieldSet:
                         f"not computed: fewer than {MIN_FIT_BINS} log-k bins, or a spectrum value "
                         f"<= 0 after the floor correction, in [{kmin:.4g}, {k_max:.4g}] 1/D "
                         f"({nf} frames; cell {l0:.3g} x {c:.3g} D)", **extra)
+                elif choices is not None:
+                    self.estimates[variant][name] = estimate_from_choice(
+                        theta[i], se[i], choices[i], n_samples=nf, extra=extra)
                 else:
                     self.estimates[variant][name] = estimate_from_jackknife(
                         theta[i], se[i], n_blocks=nb, n_samples=nf, block_strain=bstrain,
@@ -369,7 +389,7 @@ class VelocitySpectrum(Analysis):
     def __init__(self, k_min: Optional[float] = None, k_max: float = 0.5,
                  taus: Sequence[float] = (), max_frames: int = 32, n_blocks: int = 8,
                  bins_per_decade: float = 10.0, source: str = "auto", steady: Any = None,
-                 nonaffine: Any = None):
+                 nonaffine: Any = None, errors: str = "auto"):
         if source not in ("auto", "stored", "frames"):
             raise ValueError("source must be 'auto', 'stored' or 'frames'")
         self.k_min, self.k_max = k_min, float(k_max)
@@ -377,6 +397,7 @@ class VelocitySpectrum(Analysis):
         self.max_frames, self.n_blocks = int(max_frames), int(n_blocks)
         self.bins_per_decade = float(bins_per_decade)
         self.source, self.steady, self.nonaffine = source, steady, nonaffine
+        self.errors = errors        # 'auto': from the correlation time; 'fixed': n_blocks blocks
 
     @staticmethod
     def label(tau: Optional[float]) -> str:
@@ -430,7 +451,8 @@ class VelocitySpectrum(Analysis):
             self._tau_field(traj, fs, tau, d, window)
         for fs in sets.values():
             if fs.reason is None or not fs.power:
-                fs.finish(self.n_blocks, self.k_min, self.k_max, self.bins_per_decade)
+                fs.finish(self.n_blocks, self.k_min, self.k_max, self.bins_per_decade,
+                          errors=self.errors, window=float(getattr(fs, "tau_actual", 0.0)))
         self._sets = sets
         step = sets["step"]
         self._k0, self._k1, self._E = step.k0, step.k1, step.E

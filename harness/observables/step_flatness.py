@@ -7,13 +7,15 @@ half-step velocity minus ``L x`` at the frame's positions (those are one step la
 positions the velocity belongs to: the difference, ``L v dt``, is of order ``gdot dt`` relative
 to the fluctuation and negligible). The particle mean is removed per frame (the paper's
 ``<ds> = 0``) and ``F = <v^4>/<v^2>^2 - 3`` is pooled over particles and steady frames, per
-component, with the block-jackknife error over contiguous blocks of frames. The window in strain
-units is ``gdot dt`` (``gdot`` the mean shear rate of the steady frames).
+component. Error (``errors='auto'``, the default): from the integrated autocorrelation time of
+the jackknife influence series of the frames (harness.stats.auto_jackknife); ``'fixed'``: the
+block jackknife over ``n_blocks`` contiguous blocks of frames. The window in strain units is
+``gdot dt`` (``gdot`` the mean shear rate of the steady frames).
 
 This is the one-step window of trajectories without bursts; where bursts exist the one-step
 window is their first lag (harness.observables.bursts). Either way it is the first point of the
 tracer flatness curve (:class:`harness.observables.tracers.TracerVelocities`), whose block sums
-(``block_sums``) it hands over; the summary's ``flatness_step`` is that first point.
+(``block_sums``, ``frame_sums``) it hands over; the summary's ``flatness_step`` is that first point.
 """
 from __future__ import annotations
 
@@ -24,21 +26,25 @@ import numpy as np
 from harness.observables._base import Analysis, result
 from harness.observables.frames import SteadyState
 from harness.observables._moments import flatness_from_sums
-from harness.stats import Estimate, block_edges, estimate_from_jackknife, jackknife
+from harness.stats import (FINE_BLOCKS, Estimate, auto_jackknife, block_edges,
+                           estimate_from_choice, estimate_from_jackknife, jackknife, merge_blocks)
 from harness.trajectory import Trajectory
 
 
 class StepFlatness(Analysis):
     """Flatness of the one-step fluctuating velocities in steady shear.
 
-    Parameters: ``n_blocks``, ``steady`` (a :class:`SteadyState`, computed or not; None: detect).
+    Parameters: ``n_blocks``, ``steady`` (a :class:`SteadyState`, computed or not; None: detect),
+    ``errors`` ('auto': from the measured correlation time; 'fixed': ``n_blocks`` blocks).
     Results: ``tau`` (strain per step), ``flatness`` (Estimate of the x/y mean), ``flatness_x``,
-    ``flatness_y``, ``source`` ('stored' or 'frames'), ``n_frames``.
+    ``flatness_y``, ``source`` ('stored' or 'frames'), ``n_frames``, ``block_sums``,
+    ``frame_sums``.
     """
 
-    def __init__(self, n_blocks: int = 8, steady: Any = None):
+    def __init__(self, n_blocks: int = 8, steady: Any = None, errors: str = "auto"):
         self.n_blocks = int(n_blocks)
         self.steady = steady
+        self.errors = errors        # 'auto': from the correlation time; 'fixed': n_blocks blocks
 
     def compute(self, traj: Trajectory) -> "StepFlatness":
         st = self.steady if isinstance(self.steady, SteadyState) else SteadyState()
@@ -50,6 +56,7 @@ class StepFlatness(Analysis):
         self._n = int(frames.size)
         self._tau: Optional[float] = None
         self._sums = np.zeros((0, 5))
+        self._rows = np.zeros((0, 5))
         missing = st.reason or (None if frames.size >= 2 else "fewer than 2 steady frames")
         if missing:
             self._est = self._ex = self._ey = Estimate.missing(missing)
@@ -66,12 +73,25 @@ class StepFlatness(Analysis):
             v = v - v.mean(axis=0)
             v2 = v * v
             rows[r] = (v2[:, 0].sum(), v2[:, 1].sum(), (v2[:, 0] ** 2).sum(), (v2[:, 1] ** 2).sum(), v.shape[0])
+        self._rows = rows
+        strain = traj.strain[frames]
+        if self.errors != "fixed":
+            # the value from the pooled sums (as 'fixed'); the error from the frames' correlation
+            # time; the fine blocks handed over let the tracer curve do the same per window
+            self._sums = merge_blocks(rows, max(self.n_blocks, min(FINE_BLOCKS, frames.size)))
+            unit = float((strain[-1] - strain[0]) / (frames.size - 1))
+            theta, se, ch = auto_jackknife(rows, flatness_from_sums, unit_strain=unit)
+            n_samp = int(rows[:, 4].sum())
+            extra = {"tau": self._tau, "source": self._source}
+            self._ex, self._ey, self._est = (
+                estimate_from_choice(theta[i], se[i], ch[i], n_samples=n_samp, extra=extra)
+                for i in range(3))
+            return self._done()
         nb = int(min(self.n_blocks, frames.size))
         edges = block_edges(frames.size, nb)
         sums = np.add.reduceat(rows, edges[:-1], axis=0)
         self._sums = sums
         theta, se, _ = jackknife(sums, flatness_from_sums)
-        strain = traj.strain[frames]
         block_strain = float((strain[-1] - strain[0]) / nb) if frames.size > 1 else None
         kw = dict(n_blocks=nb, n_samples=int(rows[:, 4].sum()), block_strain=block_strain,
                   extra={"tau": self._tau, "source": self._source})
@@ -82,8 +102,14 @@ class StepFlatness(Analysis):
 
     @result
     def block_sums(self) -> np.ndarray:
-        """[nb, 5] sums (v_x^2, v_y^2, v_x^4, v_y^4, count) per block of frames (empty if missing)."""
+        """[nb, 5] sums (v_x^2, v_y^2, v_x^4, v_y^4, count) per block of frames (empty if missing;
+        'auto': min(FINE_BLOCKS, frames) fine blocks, 'fixed': ``n_blocks``)."""
         return self._sums
+
+    @result
+    def frame_sums(self) -> np.ndarray:
+        """[n_frames, 5] sums (v_x^2, v_y^2, v_x^4, v_y^4, count) per steady frame."""
+        return self._rows
 
     @result
     def tau(self) -> Optional[float]:

@@ -1,4 +1,4 @@
-"""Tracer velocities, their pdfs and flatness (paper eq. 1, Figs. 2-3; DESIGN 3).
+"""Tracer velocities, their pdfs and flatness (paper eq. 1, Figs. 2-3; docs/observables.md §3.5).
 
 ``v_i(t, t+tau) = [ds_i(t+tau) - ds_i(t)]/tau`` with ``ds`` the accumulated non-affine
 displacement in D and ``tau`` in strain, i.e. in units of ``gdot D``. One curve from one time
@@ -13,10 +13,15 @@ step to ``tau_max``, from two kinds of windows of the same quantity:
 
 Samples are pooled over particles and over every time origin of the steady state (the burst
 origins for the short windows). Per component (x, y): the pdf of ``v/v_rms`` and the flatness
-``F = <v^4>/<v^2>^2 - 3`` (0 for a Gaussian, 3 for a Laplace distribution), with the block
-jackknife error over contiguous blocks of time origins (for windows longer than a block the
-blocks overlap in time and the error is an underestimate; ``block_strain`` says how long a block
-is). The headline of a window (``flatness_at``) is F of v_y, as in the paper, with x beside.
+``F = <v^4>/<v^2>^2 - 3`` (0 for a Gaussian, 3 for a Laplace distribution). Error
+(``errors='auto'``, the default): the sums are kept per fine block of time origins (at most
+FINE_BLOCKS, the same blocks for the burst and the frame windows) and the error of each window
+comes from the integrated autocorrelation time of its jackknife influence series
+(harness.stats.auto_jackknife), with independent blocks of at least twice the window; with fewer
+than MIN_BLOCKS such blocks in the steady state the window has no error (``stderr_reason`` says
+why). ``errors='fixed'``: the block jackknife over ``n_blocks`` contiguous blocks of origins (for
+windows longer than a block the blocks overlap in time and the error is an underestimate).
+``block_strain`` says how long a block is. The values do not depend on the blocks. The headline of a window (``flatness_at``) is F of v_y, as in the paper, with x beside.
 """
 from __future__ import annotations
 
@@ -31,12 +36,32 @@ from harness.observables.bursts import BurstWindows
 from harness.observables.frames import mean_diameter
 from harness.observables.step_flatness import StepFlatness
 from harness.observables.nonaffine import resolve_nonaffine
-from harness.stats import Estimate, estimate_from_jackknife, jackknife
+from harness.stats import (FINE_BLOCKS, Estimate, auto_jackknife, estimate_from_choice,
+                           estimate_from_jackknife, fine_unit_strain, jackknife, merge_blocks)
 from harness.trajectory import Trajectory
 
 
 def nonempty_blocks(sums: np.ndarray, count_col: int) -> np.ndarray:
     return sums[sums[:, count_col] > 0]
+
+
+def merge_block_axis(sums: np.ndarray, n_blocks: int) -> np.ndarray:
+    """``sums`` [T, nb, ...] with its contiguous blocks (axis 1) merged into ``n_blocks``."""
+    if sums.shape[1] == n_blocks:
+        return sums
+    return np.moveaxis(merge_blocks(np.moveaxis(sums, 1, 0), n_blocks), 0, 1)
+
+
+def usable_bursts(traj: Trajectory, st: Any) -> int:
+    """Bursts whose whole window lies in the steady state (those BurstWindows uses; 0: none)."""
+    if not traj.has_bursts or st.reason or st.frames.size == 0:
+        return 0
+    lags = traj.burst_lags
+    if len(lags) == 0:
+        return 0
+    lo, hi = int(traj.step[st.frames[0]]), int(traj.step[st.frames[-1]])
+    ostep = traj.burst_origin_step
+    return int(np.count_nonzero((ostep >= lo) & (ostep + int(lags[-1]) <= hi)))
 
 
 class TracerVelocities(Analysis):
@@ -46,12 +71,14 @@ class TracerVelocities(Analysis):
     ``n_tau``, ``extra_taus`` (windows always included, e.g. those of the checks), ``n_blocks``,
     ``pdf_range`` and ``pdf_bins`` (histogram of ``v/v_rms`` on ``[-pdf_range, pdf_range]``),
     ``steady``, ``nonaffine`` (a :class:`NonAffineDisplacement` to reuse, computed or not),
-    ``bursts`` (a :class:`BurstWindows` to reuse), ``short`` (False: frame windows only).
+    ``bursts`` (a :class:`BurstWindows` to reuse), ``short`` (False: frame windows only),
+    ``errors`` ('auto': from the measured correlation time; 'fixed': ``n_blocks`` blocks).
     Results: ``tau`` [T], ``lags`` [T] (in frames; fractional below one frame), ``source`` [T]
     ('bursts', 'step' or 'frames'), ``flatness`` {'x','y','mean'} [T], ``flatness_stderr``
     (same keys), ``v_rms`` [T,2] (gdot D), ``pdf_centers`` [B], ``pdf`` [T,B,2] (density of
     v/v_rms; NaN for the 'step' window), ``n_origins`` [T], ``block_strain`` [T],
-    ``block_sums`` [T, nb, 5]; ``flatness_at(tau)``, ``index_of(tau)``.
+    ``block_sums`` [T, nb, 5], ``n_independent_blocks`` [T], ``tau_int_strain`` [T];
+    ``flatness_at(tau)``, ``index_of(tau)``.
     """
 
     #: a requested window below one frame is matched to the nearest short window within this
@@ -61,10 +88,12 @@ class TracerVelocities(Analysis):
     def __init__(self, tau_min: Optional[float] = None, tau_max: float = 1.0, n_tau: int = 20,
                  extra_taus: Sequence[Optional[float]] = (), n_blocks: int = 8,
                  pdf_range: float = 8.0, pdf_bins: int = 81, steady: Any = None,
-                 nonaffine: Any = None, bursts: Any = None, short: bool = True):
+                 nonaffine: Any = None, bursts: Any = None, short: bool = True,
+                 errors: str = "auto"):
         self.tau_min, self.tau_max, self.n_tau = tau_min, float(tau_max), int(n_tau)
         self.extra_taus = tuple(t for t in extra_taus if t is not None)
         self.n_blocks = int(n_blocks)
+        self.errors = errors        # 'auto': from the correlation time; 'fixed': n_blocks blocks
         self.pdf_range, self.pdf_bins = float(pdf_range), int(pdf_bins)
         self.steady, self.nonaffine, self.bursts, self.short = steady, nonaffine, bursts, bool(short)
 
@@ -84,7 +113,19 @@ class TracerVelocities(Analysis):
                                   extra_taus=[t for t in self.extra_taus if t >= 0.5 * st.interval],
                                   n_blocks=self.n_blocks)
         self._notes = notes
-        mom = displacement_moments(ds, lags, self.n_blocks, fourth=True, pdf_edges=edges)
+        auto = self.errors != "fixed"
+        self._n_sum = self.n_blocks
+        if auto:
+            # fine blocks of origins, as many for every window (frames, bursts or the one step)
+            # so that block b spans about the same strain in all of them
+            cands = [FINE_BLOCKS, nf]
+            if lags.size:
+                cands.append(int(nf - lags.max()))
+            n_bursts = usable_bursts(traj, st) if self.short and self._reason is None else 0
+            if n_bursts >= self.n_blocks:
+                cands.append(n_bursts)
+            self._n_sum = max(self.n_blocks, min(cands))
+        mom = displacement_moments(ds, lags, self._n_sum, fourth=True, pdf_edges=edges)
         tau = [lags * st.interval if lags.size else np.zeros(0)]
         lag_frames = [lags.astype(np.float64)]
         sums = [mom["sums"]]
@@ -104,7 +145,8 @@ class TracerVelocities(Analysis):
                 source = [src] * t_s.size + source
         self._tau = np.concatenate(tau)
         self._lags = np.concatenate(lag_frames)
-        self._sums = np.concatenate(sums, axis=0)
+        nb_common = min(p.shape[1] for p in sums)     # a reused BurstWindows may have other blocks
+        self._sums = np.concatenate([merge_block_axis(p, nb_common) for p in sums], axis=0)
         hist = np.concatenate(hist, axis=0)
         self._n_orig = np.concatenate(n_orig).astype(np.int64)
         self._source = np.array(source, dtype=object)
@@ -115,10 +157,24 @@ class TracerVelocities(Analysis):
         F = np.full((nl, 3), np.nan)
         se = np.full((nl, 3), np.nan)
         self._nblk = np.zeros(nl, np.int64)
+        self._choice: list = [None] * nl        # 'auto': BlockChoice of x, y, mean per window
+        strain = traj.strain[st.frames] if st.frames.size else np.zeros(1)
+        span = float(strain[-1] - strain[0]) if strain.size > 1 else 0.0
         for li in range(nl):
             s = nonempty_blocks(self._sums[li], 4)
             self._nblk[li] = s.shape[0]
-            F[li], se[li], _ = jackknife(s, flatness_from_sums)
+            if auto and s.shape[0] >= 1:
+                if self._source[li] == "frames":
+                    unit = fine_unit_strain(int(self._n_orig[li]), s.shape[0], st.interval)
+                else:                               # burst or step origins span the steady state
+                    unit = span / s.shape[0] if span > 0 else None
+                F[li], se[li], ch = auto_jackknife(
+                    s, flatness_from_sums, unit_strain=unit,
+                    min_block=2.0 * float(self._tau[li]) / unit if unit else 0.0)
+                self._choice[li] = ch
+                self._nblk[li] = ch[1].n_blocks
+            else:
+                F[li], se[li], _ = jackknife(s, flatness_from_sums)
         self._F, self._se = F, se
         tot = self._sums.sum(axis=1)
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -128,11 +184,14 @@ class TracerVelocities(Analysis):
         self._block_strain = np.where(self._source == "frames",
                                       (self._n_orig / np.maximum(1, self._nblk)) * st.interval,
                                       self._short_block_strain if nl else 0.0)
+        for li, ch in enumerate(self._choice):
+            if ch is not None and ch[1].unit_strain is not None:
+                self._block_strain[li] = ch[1].block * ch[1].unit_strain
         return self._done()
 
     def _short_windows(self, traj: Trajectory, st, edges: np.ndarray):
         """Windows below one frame: the bursts, else the one-step window."""
-        nb = self.n_blocks
+        nb = self._n_sum
         bw = self.bursts if isinstance(self.bursts, BurstWindows) else BurstWindows(nb, edges, st)
         if not bw.computed:
             bw.compute(traj)
@@ -147,8 +206,10 @@ class TracerVelocities(Analysis):
             if hist.shape[1] != edges.size - 1:     # a BurstWindows computed on other pdf bins
                 hist = np.full((n, edges.size - 1, 2), np.nan)
             return (bw.tau[keep], bw.sums[keep], hist, np.full(n, bw.n_origins), "bursts")
-        step = StepFlatness(nb, st).compute(traj)
-        if step.tau is None or step.block_sums.shape[0] < nb:
+        auto = self.errors != "fixed"
+        step = StepFlatness(self.n_blocks, st, errors=self.errors).compute(traj)
+        if step.tau is None or step.block_sums.shape[0] < self.n_blocks or (
+                auto and step.frame_sums.shape[0] < nb):
             self._short_reason = f"no window below one frame: {bw.reason}; one step: {step.flatness.reason}"
             self._notes.append(self._short_reason)
             return np.zeros(0), np.zeros((0, nb, 5)), np.zeros((0, edges.size - 1, 2)), np.zeros(0), "step"
@@ -156,7 +217,7 @@ class TracerVelocities(Analysis):
         hist = np.full((1, edges.size - 1, 2), np.nan)
         # velocity sums to those of the one-step displacement v dt / D (F does not change)
         c = traj.dt / mean_diameter(traj)
-        sums = step.block_sums.copy()
+        sums = merge_blocks(step.frame_sums, nb) if auto else step.block_sums.copy()
         sums[:, 0:2] *= c * c
         sums[:, 2:4] *= c ** 4
         return (np.array([step.tau]), sums[None], hist, np.array([step.n_frames]), "step")
@@ -214,6 +275,16 @@ class TracerVelocities(Analysis):
         return self._block_strain
 
     @result
+    def n_independent_blocks(self) -> np.ndarray:
+        """Independent blocks behind each window's error of F_y [T] ('fixed': the blocks)."""
+        return self._nblk
+
+    @result
+    def tau_int_strain(self) -> list:
+        """Integrated autocorrelation time of each window's F_y [strain] (None: 'fixed')."""
+        return [None if c is None else c[1].to_extra()["tau_int_strain"] for c in self._choice]
+
+    @result
     def notes(self) -> list:
         return list(self._notes)
 
@@ -263,6 +334,9 @@ class TracerVelocities(Analysis):
                  "mean": _f(self._F[i, 2]), "mean_stderr": _f(self._se[i, 2])}
         if tau is not None:
             extra["tau_requested"] = float(tau)
+        if self._choice[i] is not None:
+            return estimate_from_choice(self._F[i, 1], self._se[i, 1], self._choice[i][1],
+                                        n_samples=int(self._sums[i, :, 4].sum()), extra=extra)
         return estimate_from_jackknife(self._F[i, 1], self._se[i, 1], n_blocks=int(self._nblk[i]),
                                        n_samples=int(self._sums[i, :, 4].sum()),
                                        block_strain=float(self._block_strain[i]), extra=extra)
