@@ -119,9 +119,20 @@ def grid(spec: SweepSpec) -> list[dict[str, Scalar]]:
     return [dict(zip(names, vals)) for vals in itertools.product(*spec.axes.values())]
 
 
+def _one_numba_thread() -> None:
+    """A worker process runs one point at a time on one core: numba's pool gets one thread. Set
+    before numba starts its threads (numba refuses a change once they run), so only in a fresh
+    worker process, never in the process that runs points itself (its threads may already run)."""
+    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+
+
+def _run_point_in_worker(*task) -> dict:
+    _one_numba_thread()
+    return run_point(*task)
+
+
 def run_point(case_text: str, fname: str, engine: str, out: str) -> dict:
     """Run (or reuse) one point; returns the slim result (picklable, for pools and dask)."""
-    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
     from harness.compare import cached_summary
     from harness.engines import EngineError, run_engine
 
@@ -150,7 +161,7 @@ def _execute(tasks: list[tuple], scheduler: Optional[str], workers: Optional[int
         from dask.distributed import Client
 
         with Client(scheduler) as client:
-            futures = client.map(lambda t: run_point(*t), tasks, pure=False)
+            futures = client.map(lambda t: _run_point_in_worker(*t), tasks, pure=False)
             return client.gather(futures)
     n = max(1, min(len(tasks), workers or (os.cpu_count() or 1)))
     if n == 1:
@@ -162,8 +173,8 @@ def _execute(tasks: list[tuple], scheduler: Optional[str], workers: Optional[int
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
 
-    os.environ["NUMBA_NUM_THREADS"] = "1"
-    with ProcessPoolExecutor(max_workers=n, mp_context=mp.get_context("spawn")) as pool:
+    with ProcessPoolExecutor(max_workers=n, mp_context=mp.get_context("spawn"),
+                             initializer=_one_numba_thread) as pool:
         futs = [pool.submit(run_point, *t) for t in tasks]
         out = []
         for k, f in enumerate(futs):
