@@ -300,24 +300,33 @@ def _stability_section(stability: Optional[dict], source: str) -> list[str]:
 
 
 def scatter_against_stderr(result: dict) -> list[dict]:
-    """Per observable: the standard deviation of the point values and the rms of the standard
-    errors the points claim. When the points differ only by their seed, the ratio tests the
-    error bars (about 1 when they are right; 8 points put its 95 % range near 0.66 to 2)."""
+    """Per observable and engine: the standard deviation of the point values and the rms of the
+    standard errors the points claim. When the points differ only by their seed, the ratio tests
+    the error bars (about 1 when they are right; 8 points put its 95 % range near 0.66 to 2,
+    16 points near 0.73 to 1.5). ``n_without_stderr`` counts points whose value came without a
+    standard error (too short a run for its windows): they are left out of both."""
+    engines = sorted({p.get("engine", "") for p in result.get("points", [])})
     out = []
     for obs in result.get("observables", []):
-        vals, ses = [], []
-        for p in result.get("points", []):
-            v = (p.get("observables") or {}).get(obs) or {}
-            if v.get("value") is not None and v.get("stderr") is not None:
-                vals.append(float(v["value"]))
-                ses.append(float(v["stderr"]))
-        if len(vals) < 3:
-            continue
-        mean = sum(vals) / len(vals)
-        sd = (sum((x - mean) ** 2 for x in vals) / (len(vals) - 1)) ** 0.5
-        rms = (sum(x * x for x in ses) / len(ses)) ** 0.5
-        out.append({"observable": obs, "n": len(vals), "mean": mean, "sd": sd, "rms_stderr": rms,
-                    "ratio": sd / rms if rms > 0 else None})
+        for engine in engines:
+            vals, ses, bare = [], [], 0
+            for p in result.get("points", []):
+                if p.get("engine", "") != engine:
+                    continue
+                v = (p.get("observables") or {}).get(obs) or {}
+                if v.get("value") is not None and v.get("stderr") is not None:
+                    vals.append(float(v["value"]))
+                    ses.append(float(v["stderr"]))
+                elif v.get("value") is not None:
+                    bare += 1
+            if len(vals) < 3:
+                continue
+            mean = sum(vals) / len(vals)
+            sd = (sum((x - mean) ** 2 for x in vals) / (len(vals) - 1)) ** 0.5
+            rms = (sum(x * x for x in ses) / len(ses)) ** 0.5
+            out.append({"observable": obs, "engine": engine, "n": len(vals), "mean": mean, "sd": sd,
+                        "rms_stderr": rms, "ratio": sd / rms if rms > 0 else None,
+                        "n_without_stderr": bare})
     return out
 
 
@@ -329,11 +338,13 @@ def _scatter_section(result: dict) -> list[str]:
     parts = ["<h2 id='scatter'>Scatter across points against the claimed standard errors</h2>"
              "<p>Meaningful when the points differ only by their seed: the ratio is about 1 when "
              "the single-run error bars are right.</p><table id='scatter-table'><tr>"
-             "<th>observable</th><th>points</th><th>mean</th><th>sd across points</th>"
+             "<th>observable</th><th>engine</th><th>points</th><th>mean</th><th>sd across points</th>"
              "<th>rms claimed se</th><th>ratio</th></tr>"]
     for r in rows:
         ratio = "-" if r["ratio"] is None else f"{r['ratio']:.2f}"
-        parts.append(f"<tr><td>{esc(r['observable'])}</td><td>{r['n']}</td><td>{r['mean']:.4g}</td>"
+        n = f"{r['n']}" + (f" (+{r['n_without_stderr']} without se)" if r.get("n_without_stderr") else "")
+        parts.append(f"<tr><td>{esc(r['observable'])}</td><td>{esc(r.get('engine', ''))}</td><td>{n}</td>"
+                     f"<td>{r['mean']:.4g}</td>"
                      f"<td>{r['sd']:.3g}</td><td>{r['rms_stderr']:.3g}</td><td>{ratio}</td></tr>")
     parts.append("</table>")
     return parts

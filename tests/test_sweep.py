@@ -88,6 +88,14 @@ def test_scatter_against_stderr():
     pts = [{"observables": {"a": {"value": v, "stderr": 0.5}}} for v in (1.0, 2.0, 3.0)]
     (row,) = scatter_against_stderr({"observables": ["a"], "points": pts})
     assert row["n"] == 3 and row["mean"] == 2.0 and row["sd"] == 1.0 and row["ratio"] == 2.0
+    # two engines are two ensembles: never pooled; a value without an error is counted apart
+    both = [dict(p, engine="reference") for p in pts] + \
+        [{"engine": "yade", "observables": {"a": {"value": v, "stderr": 0.1}}} for v in (5.0, 5.2, 5.4)] + \
+        [{"engine": "yade", "observables": {"a": {"value": 9.0, "stderr": None}}}]
+    ref, yade = scatter_against_stderr({"observables": ["a"], "points": both})
+    assert (ref["engine"], ref["ratio"]) == ("reference", 2.0)
+    assert yade["engine"] == "yade" and yade["mean"] == pytest.approx(5.2)
+    assert yade["ratio"] == pytest.approx(2.0) and yade["n_without_stderr"] == 1
 
 
 def test_pareto_front():
