@@ -49,6 +49,17 @@ def _gib(n: float) -> str:
     return f"{n / 2**30:.3g} GiB"
 
 
+def _servo_rate_problems(path: tuple, rate_max: float, dt: float) -> list[tuple[tuple, str]]:
+    """The servo's largest cell strain per time step, ``rate_max * dt``, must stay within
+    :data:`MAX_STRAIN_PER_STEP` (``rate_max`` [1/time], ``dt`` [time])."""
+    rate = rate_max * dt
+    if rate <= MAX_STRAIN_PER_STEP:
+        return []
+    return [(path, f"lets the servo strain the cell by {rate:.3g} per time step (dt = {dt:.3g}); "
+                   f"it must stay <= {MAX_STRAIN_PER_STEP:g}: use strain_rate_max <= "
+                   f"{MAX_STRAIN_PER_STEP / dt:.3g}")]
+
+
 def derived_problems(case: Case, memory_bytes: Optional[int] = None) -> list[tuple[tuple, str]]:
     """Derived quantities out of bounds, as (field path, message); empty when all are sane.
 
@@ -68,12 +79,8 @@ def derived_problems(case: Case, memory_bytes: Optional[int] = None) -> list[tup
     gdot = None
     if pr.compaction is not None:
         steps.append((("protocol", "compaction", "steps"), float(pr.compaction.steps)))
-        rate = pr.compaction.strain_rate_max * dt
-        if not rate <= MAX_STRAIN_PER_STEP:
-            out.append((("protocol", "compaction", "strain_rate_max"),
-                        f"lets the servo strain the cell by {rate:.3g} per time step (dt = {dt:.3g}); "
-                        f"it must stay <= {MAX_STRAIN_PER_STEP:g}: use strain_rate_max <= "
-                        f"{MAX_STRAIN_PER_STEP / dt:.3g}"))
+        out += _servo_rate_problems(("protocol", "compaction", "strain_rate_max"),
+                                    pr.compaction.strain_rate_max, dt)
     if pr.shear is not None:
         s = pr.shear
         try:
@@ -89,12 +96,8 @@ def derived_problems(case: Case, memory_bytes: Optional[int] = None) -> list[tup
             return out
         steps.append((("protocol", "shear", "strain"), s.strain / per_step))
         if s.volume == "servo" and s.strain_rate_max is not None:
-            rate = s.strain_rate_max * dt
-            if not rate <= MAX_STRAIN_PER_STEP:
-                out.append((("protocol", "shear", "strain_rate_max"),
-                            f"lets the servo strain the cell by {rate:.3g} per time step (dt = "
-                            f"{dt:.3g}); it must stay <= {MAX_STRAIN_PER_STEP:g}: use "
-                            f"strain_rate_max <= {MAX_STRAIN_PER_STEP / dt:.3g}"))
+            out += _servo_rate_problems(("protocol", "shear", "strain_rate_max"),
+                                        s.strain_rate_max, dt)
     if pr.free is not None:
         steps.append((("protocol", "free", "duration"), pr.free.duration / dt))
     for path, n in steps:

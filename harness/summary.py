@@ -41,7 +41,7 @@ import numpy as np
 
 from harness.atomic import write_json_atomic
 from harness.case import Analysis as AnalysisSettings
-from harness.stats import AUTO_BLOCKS, JACKKNIFE, MIN_BLOCKS, Estimate
+from harness.stats import AUTO_BLOCKS, MIN_BLOCKS, Estimate
 
 SCHEMA = "harness.summary/1"
 #: Version of the analysis (the observables and their errors); a cached summary with another
