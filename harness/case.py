@@ -18,10 +18,33 @@ from __future__ import annotations
 import math
 from typing import Annotated, Literal, Optional, Union
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field
 
 Tier = Literal["analytic", "ci", "demo", "validation", "paper"]
-EngineName = Literal["reference", "yade"]
+
+
+def _registered_engine(name: str) -> str:
+    """An engine name must be registered (built-in or an entry point, harness.engines.registry)."""
+    from harness.engines.registry import EngineRegistryError, get
+
+    try:
+        get(name)
+    except EngineRegistryError as exc:
+        raise ValueError(str(exc)) from None
+    return name
+
+
+#: An engine of the registry: 'reference', 'yade', or one registered through the entry point
+#: group granulence_harness.engines (docs/own_engine.md).
+EngineName = Annotated[str, Field(pattern=r"^[a-z][a-z0-9_]{0,31}$",
+                                  json_schema_extra={"examples": ["reference", "yade"]}),
+                       AfterValidator(_registered_engine)]
+
+
+def _distinct(names: list[str]) -> list[str]:
+    if len(set(names)) != len(names):
+        raise ValueError("an engine is listed twice; list each once")
+    return names
 
 #: Scalar observables a case may check, engine against engine or against the paper.
 ObservableName = Literal[
@@ -346,7 +369,9 @@ class Case(_Model):
                       description="Case name; used in folder names.")
     description: str = Field("", max_length=5000, description="Free text shown in reports (escaped).")
     tier: Tier = Field(description="Cost tier: analytic | ci | demo | validation | paper.")
-    engines: list[EngineName] = Field(min_length=1, max_length=2, description="Engines that run this case.")
+    engines: Annotated[list[EngineName], AfterValidator(_distinct)] = Field(
+        min_length=1, max_length=8,
+        description="Engines that run this case by default (harness compare --engines picks others).")
     packing: Packing = Field(description="The scene.")
     material: Material = Field(description="Material and contact law.")
     protocol: Protocol = Field(description="Preparation, compaction, shear or free motion.")
@@ -591,5 +616,5 @@ def cross_field_problems(case: Case) -> list[tuple[tuple, str]]:
             out.append((("ensemble",), "analytic checks compare one scene with a closed form; "
                                        "remove the ensemble or the analytic checks"))
     if case.checks.engines and len(set(case.engines)) < 2:
-        out.append((("checks", "engines"), "engine-against-engine checks need both engines in 'engines'"))
+        out.append((("checks", "engines"), "engine-against-engine checks need at least two engines in 'engines'"))
     return out

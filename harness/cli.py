@@ -1,4 +1,4 @@
-"""Command line: ``harness validate|schema|run|compare|report|bench|demo|sweep``.
+"""Command line: ``harness validate|schema|engines|run|compare|analyse|report|bench|demo|sweep``.
 
 Exit codes: 0 success, 1 a check failed, 2 bad input or an engine failure (one line naming the
 file and the fix), 3 an internal error of the harness (a bug: one line on the terminal, the
@@ -44,6 +44,35 @@ def _cmd_schema(args: argparse.Namespace) -> int:
 
     print(json.dumps(Case.model_json_schema(), indent=2))
     return EXIT_OK
+
+
+def _engine_name(name: str) -> str:
+    """argparse type of an engine name: any registered engine (built-in or entry point)."""
+    from harness.engines.registry import EngineRegistryError, get
+
+    try:
+        get(name)
+    except EngineRegistryError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return name
+
+
+def _cmd_engines(args: argparse.Namespace) -> int:
+    from harness.engines import registry
+
+    for name in registry.names():
+        a = registry.get(name)
+        print(f"{name:<12} {a.label} ({a.source}): {a.description}")
+    for name, why in registry.broken().items():
+        print(f"{name:<12} not usable: {why}")
+    return EXIT_OK
+
+
+def _cmd_analyse(args: argparse.Namespace) -> int:
+    from harness.analyse import analyse_file
+
+    return analyse_file(Path(args.trajectory), args.case, Path(args.out) if args.out else None,
+                        force=args.force)
 
 
 def _load_or_exit(path: str):
@@ -138,9 +167,13 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("schema", help="print the case JSON schema")
     p.set_defaults(func=_cmd_schema)
 
+    p = sub.add_parser("engines", help="list the registered engines (built-in and entry points)")
+    p.set_defaults(func=_cmd_engines)
+
     p = sub.add_parser("run", help="run one engine on one case")
     p.add_argument("case", metavar="CASE")
-    p.add_argument("--engine", choices=("reference", "yade"), required=True)
+    p.add_argument("--engine", type=_engine_name, required=True, metavar="ENGINE",
+                   help="a registered engine: reference, yade, or one of `harness engines`")
     p.add_argument("--out", default="reports", metavar="DIR")
     p.add_argument("--resume", action="store_true", help="continue from the last checkpoint")
     p.add_argument("--timeout", type=float, default=None, metavar="S", help="YADE wall-time limit")
@@ -149,8 +182,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("compare", help="run what is missing, check, write comparison.json")
     p.add_argument("case", metavar="CASE")
     p.add_argument("--out", default="reports", metavar="DIR")
-    p.add_argument("--engines", nargs="+", choices=("reference", "yade"), default=None,
-                   help="restrict to these engines (default: those the case names)")
+    p.add_argument("--engines", nargs="+", type=_engine_name, default=None, metavar="ENGINE",
+                   help="run these registered engines (default: those the case names); the "
+                        "first, or reference, is checked against each other")
     p.add_argument("--rerun", action="store_true", help="ignore cached runs")
     p.add_argument("--seeds", type=int, default=None, metavar="K",
                    help="run every engine on K packings (packing.seed, +1, ...; replaces the "
@@ -159,6 +193,15 @@ def build_parser() -> argparse.ArgumentParser:
                    help="ensemble runs on a dask.distributed scheduler (default: local pool)")
     p.add_argument("--workers", type=int, default=None, help="local pool size for ensemble runs")
     p.set_defaults(func=_cmd_compare)
+
+    p = sub.add_parser("analyse", help="the summary of a trajectory file (any engine's)")
+    p.add_argument("trajectory", metavar="TRAJECTORY.h5")
+    p.add_argument("--case", default=None, metavar="CASE",
+                   help="analysis settings from this case (default: the case stored in the file)")
+    p.add_argument("--out", default=None, metavar="FILE",
+                   help="where to write the summary (default: summary.json beside the file)")
+    p.add_argument("--force", action="store_true", help="replace an existing summary file")
+    p.set_defaults(func=_cmd_analyse)
 
     p = sub.add_parser("report", help="(re)write HTML reports (cases and sweeps) from what is on disk")
     p.add_argument("dir", nargs="?", default="reports", metavar="DIR")

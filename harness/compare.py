@@ -34,14 +34,9 @@ EXIT_OK, EXIT_FAIL, EXIT_BAD = 0, 1, 2
 
 def current_engine_version(engine: str, loaded: LoadedCase) -> str:
     """The version string a fresh run of ``engine`` would record (for run reuse)."""
-    if engine == "reference":
-        from harness.engines.reference import engine_version
-        from harness.run_plan import make_plan
+    from harness.engines.registry import get
 
-        return engine_version(make_plan(loaded.case, loaded.hash))
-    from harness.engines.yade import engine_version as yade_version
-
-    return yade_version()
+    return get(engine).version(loaded)
 
 
 def cached_summary(loaded: LoadedCase, engine: str, out: Path) -> Optional[dict]:
@@ -118,17 +113,17 @@ def _value(summary: dict, observable: str) -> tuple[Optional[float], Optional[fl
 
 def common_steady_window(loaded: LoadedCase, out: Path, summaries: dict,
                          case_name: Optional[str] = None, log=print) -> Optional[dict]:
-    """Both engines from one steady window: the later of the two steady-state starts.
+    """Every engine from one steady window: the latest of the engines' steady-state starts.
 
-    The engine whose steady state starts earlier is re-analysed from its trajectory with
-    ``steady_state_strain`` = the later start (its summary.json on disk is not touched).
+    An engine whose steady state starts earlier is re-analysed from its trajectory with
+    ``steady_state_strain`` = the latest start (its summary.json on disk is not touched).
     Returns ``{"start_strain", "starts": {engine: strain}, "reanalysed": [engines],
     "observables": {engine: observables}}`` (the observables the engine checks use), or None
     without two engines or steady states."""
     from harness.summary import _clean, analyse_trajectory
     from harness.trajectory import Trajectory
 
-    if "reference" not in summaries or "yade" not in summaries:
+    if len(summaries) < 2:
         return None
     starts = {}
     for engine, summ in summaries.items():
@@ -169,27 +164,38 @@ def _check(observable: str, engine: str, against: str, value, expected, toleranc
 
 
 def engine_checks(loaded: LoadedCase, summaries: dict, window: Optional[dict] = None) -> list[dict]:
-    """Single-run engine-against-engine checks; ``window`` (:func:`common_steady_window`):
-    the observables of both engines from one steady window."""
+    """Single-run engine-against-engine checks, the first engine (``reference`` when it ran)
+    against each of the others (:func:`harness.engines.registry.engine_pairs`); ``window``
+    (:func:`common_steady_window`): the observables of every engine from one steady window."""
+    from harness.engines.registry import engine_pairs
+
     out = []
-    if "reference" not in summaries or "yade" not in summaries:
-        return out
-    obs = {e: {"observables": window["observables"][e]} for e in ("reference", "yade")} \
+    obs = {e: {"observables": window["observables"][e]} for e in summaries} \
         if window is not None else summaries
-    for chk in loaded.case.checks.engines:
-        a, sa, ra = _value(obs["reference"], chk.observable)
-        b, sb, rb = _value(obs["yade"], chk.observable)
-        tol_text = f"k={chk.k:g} x sqrt(se_ref^2 + se_yade^2) + {chk.floor:g}"
-        if a is None or b is None or sa is None or sb is None:
-            out.append(_check(chk.observable, "reference", "yade", a, b, tol_text, None,
-                              reason="; ".join(r for r in (ra, rb) if r) or "no standard error",
+    for base, other in engine_pairs(list(summaries)):
+        for chk in loaded.case.checks.engines:
+            a, sa, ra = _value(obs[base], chk.observable)
+            b, sb, rb = _value(obs[other], chk.observable)
+            tol_text = f"k={chk.k:g} x sqrt(se_{_short(base)}^2 + se_{_short(other)}^2) + {chk.floor:g}"
+            if a is None or b is None or sa is None or sb is None:
+                out.append(_check(chk.observable, base, other, a, b, tol_text, None,
+                                  reason="; ".join(r for r in (ra, rb) if r) or "no standard error",
+                                  method=COMBINED))
+                continue
+            tol = chk.k * math.sqrt(sa * sa + sb * sb) + chk.floor
+            out.append(_check(chk.observable, base, other, a, b, tol_text, abs(a - b) <= tol,
+                              stderr=sa, expected_stderr=sb, tolerance_value=tol, difference=a - b,
                               method=COMBINED))
-            continue
-        tol = chk.k * math.sqrt(sa * sa + sb * sb) + chk.floor
-        out.append(_check(chk.observable, "reference", "yade", a, b, tol_text, abs(a - b) <= tol,
-                          stderr=sa, expected_stderr=sb, tolerance_value=tol, difference=a - b,
-                          method=COMBINED))
     return out
+
+
+def _short(engine: str) -> str:
+    """The engine's name in a tolerance formula ('ref' for the reference engine, as before)."""
+    return "ref" if engine == "reference" else engine
+
+
+#: ``against`` of the checks that are not engine against engine
+NOT_ENGINE = ("paper", "analytic")
 
 
 def paper_checks(loaded: LoadedCase, summaries: dict) -> list[dict]:
@@ -248,7 +254,7 @@ def compare_case(loaded: LoadedCase, out: Path, *, engines: Optional[list[str]] 
         return compare_ensemble(loaded, Path(out), engines=engines, rerun=rerun, log=log,
                                 scheduler=scheduler, workers=workers)
     out = Path(out)
-    names = [e for e in loaded.case.engines if engines is None or e in engines]
+    names = engine_selection(loaded, engines)
     summaries = {}
     reused = {}
     for engine in names:
@@ -264,8 +270,7 @@ def compare_case(loaded: LoadedCase, out: Path, *, engines: Optional[list[str]] 
     window = common_steady_window(loaded, out, summaries, log=log)
     checks = engine_checks(loaded, summaries, window) + paper_checks(loaded, summaries) + \
         analytic_checks(loaded, out, names)
-    left_out = [] if "reference" in summaries and "yade" in summaries else \
-        [c.observable for c in loaded.case.checks.engines]
+    left_out = [] if len(summaries) >= 2 else [c.observable for c in loaded.case.checks.engines]
     result = {"schema": SCHEMA, "case": loaded.case.name, "case_hash": loaded.hash,
               "tier": loaded.case.tier, "engines": names, "reused": reused,
               "left_out": {"engine_checks": left_out,
@@ -276,9 +281,37 @@ def compare_case(loaded: LoadedCase, out: Path, *, engines: Optional[list[str]] 
               "n_not_computed": sum(1 for c in checks if c["status"] == "not computed")}
     if window is not None:
         result["steady_window"] = window_record(window, [c["observable"] for c in checks
-                                                         if c["against"] == "yade"])
+                                                         if c["against"] not in NOT_ENGINE])
     write_json_atomic(out / loaded.case.name / "comparison.json", result)
     return result
+
+
+def engine_selection(loaded: LoadedCase, engines: Optional[list[str]]) -> list[str]:
+    """The engines a comparison runs: the case's ``engines`` when ``engines`` is None, else the
+    ones named (registered engines the case does not list included: a user's own engine runs
+    the project's cases unchanged), in the order named."""
+    if engines is None:
+        return list(loaded.case.engines)
+    from harness.engines.registry import EngineRegistryError, get
+
+    for e in engines:
+        try:
+            get(e)
+        except EngineRegistryError as exc:
+            raise EngineError(str(exc)) from None
+    listed = [e for e in loaded.case.engines if e in engines]
+    extra = [e for e in dict.fromkeys(engines) if e not in loaded.case.engines]
+    if extra:
+        # the case's engine-specific rules (YADE's, say) for the engines it does not list
+        from harness.case import cross_field_problems
+
+        widened = loaded.case.model_copy(update={"engines": loaded.case.engines + extra})
+        problems = cross_field_problems(widened)
+        if problems:
+            path, msg = problems[0]
+            raise EngineError(f"{loaded.path}: {'.'.join(map(str, path))}: {msg} (needed to run "
+                              f"{', '.join(extra)}, which the case does not list)")
+    return listed + extra
 
 
 def window_record(window: dict, observables: list[str]) -> dict:

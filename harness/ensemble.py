@@ -105,32 +105,35 @@ def _spread(vals: list, ses: list) -> dict:
 
 def ensemble_checks(loaded: LoadedCase, per_seed: list[dict], engines: list[str]) -> list[dict]:
     """Welch engine checks and ensemble-mean paper checks (see the module docstring)."""
-    from harness.compare import _check
+    from harness.compare import _check, _short
 
     level = loaded.case.ensemble.level
     out = []
-    if "reference" in engines and "yade" in engines:
+    from harness.engines.registry import engine_pairs
+
+    for ea_name, eb_name in engine_pairs(list(engines)):
         for chk in loaded.case.checks.engines:
-            sa, a, ea = _series(per_seed, "reference", chk.observable)
-            sb, b, eb = _series(per_seed, "yade", chk.observable)
+            sa, a, ea = _series(per_seed, ea_name, chk.observable)
+            sb, b, eb = _series(per_seed, eb_name, chk.observable)
             method = WELCH.format(level=level)
-            tol_text = (f"t_(1-{level:g}/2, Welch dof) x sqrt(s_ref^2/K_ref + s_yade^2/K_yade)"
+            na, nb = _short(ea_name), _short(eb_name)
+            tol_text = (f"t_(1-{level:g}/2, Welch dof) x sqrt(s_{na}^2/K_{na} + s_{nb}^2/K_{nb})"
                         f" + {chk.floor:g}")
             extra = {"method": method, "level": level,
-                     "per_seed": {"reference": dict(zip(map(str, sa), a)),
-                                  "yade": dict(zip(map(str, sb), b))},
-                     "spread": {"reference": _spread(a, ea), "yade": _spread(b, eb)}}
+                     "per_seed": {ea_name: dict(zip(map(str, sa), a)),
+                                  eb_name: dict(zip(map(str, sb), b))},
+                     "spread": {ea_name: _spread(a, ea), eb_name: _spread(b, eb)}}
             if len(a) < 2 or len(b) < 2:
-                out.append(_check(chk.observable, "reference", "yade", None, None, tol_text, None,
-                                  reason=f"fewer than 2 computed seeds (reference {len(a)}, "
-                                         f"yade {len(b)})", **extra))
+                out.append(_check(chk.observable, ea_name, eb_name, None, None, tol_text, None,
+                                  reason=f"fewer than 2 computed seeds ({ea_name} {len(a)}, "
+                                         f"{eb_name} {len(b)})", **extra))
                 continue
             w = welch(a, b, level, chk.floor)
             passed = w.pop("passed")
-            out.append(_check(chk.observable, "reference", "yade", float(np.mean(a)),
+            out.append(_check(chk.observable, ea_name, eb_name, float(np.mean(a)),
                               float(np.mean(b)), tol_text, passed,
-                              stderr=extra["spread"]["reference"]["stderr_of_mean"],
-                              expected_stderr=extra["spread"]["yade"]["stderr_of_mean"],
+                              stderr=extra["spread"][ea_name]["stderr_of_mean"],
+                              expected_stderr=extra["spread"][eb_name]["stderr_of_mean"],
                               **w, **extra))
     for chk in loaded.case.checks.paper:
         pv = PAPER_VALUES[chk.observable]
@@ -157,11 +160,11 @@ def compare_ensemble(loaded: LoadedCase, out: Path, *, engines: Optional[list[st
     """Run (or reuse) every engine on every seed, check, write ``DIR/<case>/comparison.json``."""
     import json
 
-    from harness.compare import SCHEMA, common_steady_window, window_record
+    from harness.compare import SCHEMA, common_steady_window, engine_selection, window_record
     from harness.sweep import _execute
 
     case = loaded.case
-    names = [e for e in case.engines if engines is None or e in engines]
+    names = engine_selection(loaded, engines)
     seeds = case.ensemble.seed_list(case.packing.seed)
     seeds_dir = Path(out) / case.name / "seeds"
     tasks, meta = [], []

@@ -41,14 +41,10 @@ from typing import Any, Optional, Union
 import numpy as np
 
 from harness.atomic import write_text_atomic
+from harness.engines import registry
 
-ENGINES = ("reference", "yade")
-ENGINE_LABEL = {"reference": "reference engine", "yade": "YADE"}
-#: per engine: line style, marker, colours of the x (or short) and y (or long) series
-STYLE = {
-    "reference": {"ls": "-", "marker": "o", "c": ("#1f4e9c", "#5fa2e8")},
-    "yade": {"ls": "--", "marker": "s", "c": ("#b8321f", "#f0934f")},
-}
+# Engine names, labels and plot styles (line style, marker, colours of the x (or short) and y
+# (or long) series) come from the engine registry: harness.engines.registry.
 PAPER_COLOUR = "black"
 TEMPLATES = Path(__file__).resolve().parent / "templates"
 REPO_ROOT = Path(__file__).resolve().parent.parent
@@ -77,7 +73,7 @@ class CaseFiles:
     @property
     def engines(self) -> list[str]:
         listed = list((self.comparison or {}).get("engines") or [])
-        for e in ENGINES:
+        for e in registry.names():
             if e in self.summaries and e not in listed:
                 listed.append(e)
         for e in self.summaries:
@@ -192,8 +188,7 @@ def read_case(out_dir: Path, case: str) -> CaseFiles:
                     cf.summaries[engine] = s
                     if (sub / "trajectory.h5").is_file():
                         cf.trajectories[engine] = sub / "trajectory.h5"
-    order = {e: i for i, e in enumerate(ENGINES)}
-    cf.summaries = dict(sorted(cf.summaries.items(), key=lambda kv: (order.get(kv[0], 99), kv[0])))
+    cf.summaries = dict(sorted(cf.summaries.items(), key=lambda kv: registry.order_key(kv[0])))
     cf.divergence = _read_json(d / "divergence.json", cf.problems)
     cf.bench = read_bench(d / "bench.json", case) or read_bench(out_dir / "bench.json", case)
     if cf.bench and "error" in cf.bench:
@@ -314,7 +309,7 @@ def checks_table(comparison: Optional[dict]) -> dict:
         value = "not computed" if st is NOT_COMPUTED and c.get("value") is None else \
             fmt_pm(c.get("value"), c.get("stderr"))
         rows.append([_cell(str(i), "num"), _cell(str(c.get("observable", ""))),
-                     _cell(ENGINE_LABEL.get(str(c.get("engine")), str(c.get("engine", "")))),
+                     _cell(registry.label(str(c.get("engine", "")))),
                      _cell(str(c.get("against", ""))), _cell(value, "num"), _cell(expected, "num"),
                      _cell(tol, "note"), _cell(f"{st.symbol} {st.text}", f"verdict {st.css}"),
                      _cell("; ".join(notes), "note")])
@@ -381,7 +376,7 @@ def _arr(d: Any, key: str) -> Optional[np.ndarray]:
 
 
 def _label(engine: str) -> str:
-    return ENGINE_LABEL.get(engine, engine)
+    return registry.label(engine)
 
 
 def _reason(engine: str, d: Any, what: str) -> str:
@@ -454,7 +449,7 @@ def fig_snapshot(summaries: dict, extra: dict) -> Fig:
         rms = float(np.sqrt(np.nanmean(mag ** 2))) if mag.size else 0.0
         scale = rms / 0.8 if rms > 0 else 1.0
         ax.quiver(x, y, dx, dy, angles="xy", scale_units="xy", scale=scale, width=0.0028,
-                  color=STYLE.get(e, STYLE["reference"])["c"][0])
+                  color=registry.style(e)["c"][0])
         ax.set_aspect("equal")
         ax.set_xlim(corners[:, 0].min() - 1.0, corners[:, 0].max() + 1.0)
         ax.set_ylim(corners[:, 1].min() - 1.0, corners[:, 1].max() + 1.0)
@@ -479,7 +474,7 @@ def fig_pdfs(summaries: dict) -> Fig:
     fig, (ax,) = _new_figure(6.4, 4.5)
     drawn = False
     for e, s in summaries.items():
-        st = STYLE.get(e, STYLE["reference"])
+        st = registry.style(e)
         for j, key in enumerate(("short", "long")):
             d = _curve(s, "pdf", key)
             u, p = _arr(d, "v_over_rms"), _arr(d, "y")
@@ -523,7 +518,7 @@ def fig_flatness(summaries: dict) -> Fig:
     drawn = False
     tmax = 1.0
     for e, s in summaries.items():
-        st = STYLE.get(e, STYLE["reference"])
+        st = registry.style(e)
         d = _obs(s, "flatness")
         tau = _arr(d, "tau")
         if tau is None:
@@ -593,7 +588,7 @@ def fig_spectrum(summaries: dict) -> Fig:
     anchor = None
     lines = []
     for e, s in summaries.items():
-        st = STYLE.get(e, STYLE["reference"])
+        st = registry.style(e)
         d = _curve(s, "spectrum")
         k = _arr(d, "k_along")
         if k is None:
@@ -664,7 +659,7 @@ def fig_path(summaries: dict, extra: dict) -> Fig:
         return f
     fig, (ax,) = _new_figure(5.6, 5.0)
     for e, d in have.items():
-        st = STYLE.get(e, STYLE["reference"])
+        st = registry.style(e)
         x, y, g = _arr(d, "x"), _arr(d, "y"), _arr(d, "strain")
         span = float(g[-1] - g[0]) if g is not None and g.size else float("nan")
         ax.plot(x, y, ls=st["ls"], lw=0.9, color=st["c"][0],
@@ -692,7 +687,7 @@ def fig_dispersion(summaries: dict) -> Fig:
     guide = None
     lines = []
     for e, s in summaries.items():
-        st = STYLE.get(e, STYLE["reference"])
+        st = registry.style(e)
         d = _curve(s, "pair_dispersion")
         tau = _arr(d, "tau")
         if tau is None:
@@ -943,7 +938,7 @@ def fig_seeds(comparison: Optional[dict]) -> Optional[Fig]:
     if not isinstance(ens, dict) or not ens.get("per_seed"):
         return None
     rows = ens["per_seed"]
-    engines = [e for e in ENGINES if any(e in r.get("observables", {}) for r in rows)]
+    engines = [e for e in registry.names() if any(e in r.get("observables", {}) for r in rows)]
     wanted = []
     for c in comparison.get("checks", []):
         if c.get("observable") not in wanted and isinstance(c.get("per_seed"), dict):
@@ -962,7 +957,7 @@ def fig_seeds(comparison: Optional[dict]) -> Optional[Fig]:
     axes = fig.subplots(nrows, ncols, squeeze=False).ravel()
     for ax, obs in zip(axes, wanted):
         for i, e in enumerate(engines):
-            st = STYLE.get(e, STYLE["reference"])
+            st = registry.style(e)
             v = np.array([r["observables"].get(e, {}).get(obs, {}).get("value") for r in rows],
                          dtype=float)
             v = v[np.isfinite(v)]
@@ -1196,9 +1191,7 @@ def render_case_report(cf: CaseFiles, index_href: str = "../index.html") -> tupl
                  ("case hash", str(expected_hash or "not recorded"))] + hashes + \
                 [("seeds", _seeds(case_data)), ("case text from", source if text else "—")]
     notes = [f"{_label(e)}: {n}" for e, s in cf.summaries.items() for n in s.get("notes") or []]
-    legend = ", ".join(f"{_label(e)} {'solid' if STYLE.get(e, STYLE['reference'])['ls'] == '-' else 'dashed'} "
-                       f"({'blue' if e == 'reference' else 'red/orange'})" for e in cf.summaries) or \
-        "no engine results"
+    legend = ", ".join(registry.legend_text(e) for e in cf.summaries) or "no engine results"
     paper_statements, findings_problem = _paper_statements(cf)
     ctx = {
         "css": _css(), "index_href": index_href, "case": meta, "overall": overall_status(comp),

@@ -1,5 +1,6 @@
 """Engine adapters: run a case on one engine into ``DIR/<case>/<engine>/``.
 
+The adapters are found by name in :mod:`harness.engines.registry` (built-ins and entry points).
 Each adapter takes the same :class:`harness.run_plan.RunPlan` and the same initial-state file and
 returns a :class:`RunInfo`; this module then writes ``summary.json`` from ``trajectory.h5`` alone
 (the observables never look at engine internals).
@@ -50,13 +51,18 @@ def run_engine(loaded: LoadedCase, engine: str, out: Path, *, resume: bool = Fal
                timeout_s: Optional[float] = None) -> dict:
     """Run ``engine`` on the case; writes trajectory.h5, run.log and summary.json; returns the summary.
 
+    ``engine`` is any registered engine (:mod:`harness.engines.registry`), listed in the case's
+    ``engines`` or not: a user's own engine runs the project's cases as they are.
+
     The run directory is locked for the run (:mod:`harness.run_state`: a second run into it stops
     with "already running (pid N)") and ``last_attempt.json`` records how the attempt ended."""
+    from harness.engines.registry import EngineRegistryError, get
     from harness.run_plan import make_plan
 
-    if engine not in loaded.case.engines:
-        raise EngineError(f"case {loaded.case.name} does not list engine '{engine}' "
-                          f"(engines: {', '.join(loaded.case.engines)})")
+    try:
+        adapter = get(engine)
+    except EngineRegistryError as exc:
+        raise EngineError(str(exc)) from None
     from harness.run_state import RunLocked, record_attempt, run_lock
 
     plan = make_plan(loaded.case, loaded.hash)
@@ -66,8 +72,8 @@ def run_engine(loaded: LoadedCase, engine: str, out: Path, *, resume: bool = Fal
         with run_lock(rdir):
             started = record_attempt(rdir, "running")
             try:
-                summary = _run_locked(loaded, engine, plan, case_dir, rdir, resume=resume,
-                                      timeout_s=timeout_s)
+                summary = _run_locked(loaded, engine, adapter, plan, case_dir, rdir,
+                                      resume=resume, timeout_s=timeout_s)
             except BaseException as exc:
                 # a failed attempt over a good run must not leave the old summary looking current
                 msg = str(exc).splitlines()[0] if str(exc) else ""
@@ -81,10 +87,11 @@ def run_engine(loaded: LoadedCase, engine: str, out: Path, *, resume: bool = Fal
         raise EngineError(str(exc)) from None
 
 
-def _run_locked(loaded: LoadedCase, engine: str, plan, case_dir: Path, rdir: Path, *,
+def _run_locked(loaded: LoadedCase, engine: str, adapter, plan, case_dir: Path, rdir: Path, *,
                 resume: bool, timeout_s: Optional[float]) -> dict:
     """The body of :func:`run_engine`, run while holding the run directory's lock."""
     from harness.engines.initial import ensure_initial_state
+    from harness.engines.registry import RunRequest
     from harness.summary import build_summary, write_summary
     from reference_engine.prepare import PreparationError
     from reference_engine.simulate import BlowUp
@@ -94,16 +101,15 @@ def _run_locked(loaded: LoadedCase, engine: str, plan, case_dir: Path, rdir: Pat
     except (PreparationError, BlowUp) as exc:
         raise EngineError(f"preparation of case {loaded.case.name} (reference engine): {exc}",
                           blow_up=isinstance(exc, BlowUp)) from None
-    if engine == "reference":
-        from harness.engines.reference import run_reference
-
-        info = run_reference(loaded, plan, initial, rdir, resume=resume)
-    elif engine == "yade":
-        from harness.engines.yade import run_yade
-
-        info = run_yade(loaded, plan, initial, rdir, timeout_s=timeout_s)
-    else:
-        raise EngineError(f"unknown engine '{engine}' (reference, yade)")
+    info = adapter.run(RunRequest(loaded=loaded, plan=plan, initial_state=Path(initial),
+                                  run_dir=rdir, resume=resume, timeout_s=timeout_s))
+    if not isinstance(info, RunInfo) or not Path(info.trajectory).is_file():
+        raise EngineError(f"engine '{engine}' ({adapter.source}): its run returned "
+                          f"{type(info).__name__} without a trajectory file; an adapter's run "
+                          "must write trajectory.h5 and return a harness.engines.RunInfo")
+    if info.engine != engine:
+        raise EngineError(f"engine '{engine}' ({adapter.source}): its run reports engine "
+                          f"'{info.engine}'; RunInfo.engine must be the registered name")
     summary = build_summary(info.trajectory, loaded, info)
     from harness.bench import machine
 
