@@ -182,7 +182,9 @@ def run_bench(sizes=(1000, 4000, 16000, 64000), threads=(1, 2), steps: Optional[
                 row = time_reference(n, variant=variant, threads=th, steps=k)
                 rows.append(row)
                 log(f"reference N={n:6d} {variant:5s} threads={th}: {row['ns_per_particle_step']:7.1f} ns/particle-step")
-    result = {"schema": "harness.bench/1", "rows": rows, "machine": machine()}
+    from harness.models import BENCH_SCHEMA
+
+    result = {"schema": BENCH_SCHEMA, "rows": rows, "machine": machine()}
     if yade:
         k = steps or max(200, int(4e6 / yade_n))
         y = time_yade(yade_n, steps=k)
@@ -230,12 +232,13 @@ def format_rows(result: dict) -> str:
 
 def bench_cli(args) -> int:
     from harness.atomic import write_json_atomic
+    from harness.models import checked
 
     sizes = tuple(args.sizes) if args.sizes else (1000, 4000, 16000, 64000)
     threads = tuple(args.threads) if args.threads else (1, 2)
     result = run_bench(sizes, threads, args.steps, yade=not args.no_yade, variants=args.variants)
     print(format_rows(result))
     if args.json:
-        write_json_atomic(args.json, result)
+        write_json_atomic(args.json, checked(result, "bench", args.json))
         print(f"written: {args.json}")
     return 0

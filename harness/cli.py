@@ -39,10 +39,20 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     return rc
 
 
-def _cmd_schema(args: argparse.Namespace) -> int:
-    from harness.case import Case
+#: what ``harness schema [WHAT]`` prints: the case file, or a result file (harness.models)
+SCHEMA_TOPICS = ("case", "summary", "comparison", "sweep", "bench")
 
-    print(json.dumps(Case.model_json_schema(), indent=2))
+
+def _cmd_schema(args: argparse.Namespace) -> int:
+    if args.what == "case":
+        from harness.case import Case
+
+        schema = Case.model_json_schema()
+    else:
+        from harness.models import json_schema
+
+        schema = json_schema(args.what)
+    print(json.dumps(schema, indent=2))
     return EXIT_OK
 
 
@@ -88,15 +98,21 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
+    from harness.models import ResultFileError
     from harness.report import write_reports
     from harness.sweep import STABILITY_FILE, write_sweep_report
 
     out = Path(args.dir)
     index = write_reports(out)
     print(index)
+    rc = EXIT_OK
     for sweep_json in sorted(out.glob("sweeps/*/sweep.json")):
-        print(write_sweep_report(sweep_json.parent, out / STABILITY_FILE))
-    return EXIT_OK
+        try:
+            print(write_sweep_report(sweep_json.parent, out / STABILITY_FILE))
+        except ResultFileError as exc:  # a bad file, not a bug: say which and go on
+            print(f"harness report: {exc}", file=sys.stderr)
+            rc = EXIT_BAD
+    return rc
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
@@ -135,7 +151,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("cases", nargs="+", metavar="CASE")
     p.set_defaults(func=_cmd_validate)
 
-    p = sub.add_parser("schema", help="print the case JSON schema")
+    p = sub.add_parser("schema", help="print the JSON schema of case files, or of a result file "
+                                      "(summary.json, comparison.json, sweep.json, bench.json)")
+    p.add_argument("what", nargs="?", choices=SCHEMA_TOPICS, default="case",
+                   help="case (default) | summary | comparison | sweep | bench")
     p.set_defaults(func=_cmd_schema)
 
     p = sub.add_parser("run", help="run one engine on one case")

@@ -26,6 +26,7 @@ from typing import Optional
 from harness.atomic import write_json_atomic
 from harness.caseio import CaseError, LoadedCase, load_case
 from harness.engines import EngineError, run_directory, run_engine
+from harness.models import checked, load_result
 from harness.paper import PAPER_VALUES
 
 SCHEMA = "harness.comparison/1"
@@ -51,8 +52,8 @@ def cached_summary(loaded: LoadedCase, engine: str, out: Path) -> Optional[dict]
     if not path.exists() or not traj.exists():
         return None
     try:
-        summary = json.loads(path.read_text())
-    except (OSError, ValueError):
+        summary = load_result(path, "summary")
+    except (OSError, ValueError):  # unreadable, or not a valid summary (ResultFileError): rerun
         return None
     if summary.get("case_hash") != loaded.hash:
         return None
@@ -277,7 +278,8 @@ def compare_case(loaded: LoadedCase, out: Path, *, engines: Optional[list[str]] 
     if window is not None:
         result["steady_window"] = window_record(window, [c["observable"] for c in checks
                                                          if c["against"] == "yade"])
-    write_json_atomic(out / loaded.case.name / "comparison.json", result)
+    path = out / loaded.case.name / "comparison.json"
+    write_json_atomic(path, checked(result, "comparison", path))
     return result
 
 

@@ -31,6 +31,7 @@ import yaml
 from harness.atomic import write_json_atomic
 from harness.caseio import CaseError, LoadedCase, Problem, parse_case
 from harness.engines import EngineError, run_directory
+from harness.models import checked, load_result
 from harness.paper import PAPER_VALUES
 
 WELCH = "Welch two-sample t-test on per-seed values, two-sided, level {level:g} (pass: p >= level)"
@@ -155,8 +156,6 @@ def compare_ensemble(loaded: LoadedCase, out: Path, *, engines: Optional[list[st
                      rerun: bool = False, log=print, scheduler: Optional[str] = None,
                      workers: Optional[int] = None) -> dict:
     """Run (or reuse) every engine on every seed, check, write ``DIR/<case>/comparison.json``."""
-    import json
-
     from harness.compare import SCHEMA, common_steady_window, window_record
     from harness.sweep import _execute
 
@@ -186,7 +185,7 @@ def compare_ensemble(loaded: LoadedCase, out: Path, *, engines: Optional[list[st
         summaries = {}
         for engine in names:
             path = run_directory(seeds_dir, name, engine) / "summary.json"
-            summaries[engine] = json.loads(path.read_text())
+            summaries[engine] = load_result(path, "summary")
             r = next(r for (s, _, e), r in zip(meta, results) if s == seed and e == engine)
             runs[engine].append({"seed": seed, "case": name, "dir": str(path.parent),
                                  "cached": bool(r.get("cached"))})
@@ -209,5 +208,6 @@ def compare_ensemble(loaded: LoadedCase, out: Path, *, engines: Optional[list[st
               "n_checks": len(checks),
               "n_failed": sum(1 for c in checks if c["status"] == "fail"),
               "n_not_computed": sum(1 for c in checks if c["status"] == "not computed")}
-    write_json_atomic(Path(out) / case.name / "comparison.json", result)
+    path = Path(out) / case.name / "comparison.json"
+    write_json_atomic(path, checked(result, "comparison", path))
     return result

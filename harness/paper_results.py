@@ -110,11 +110,16 @@ def statements(comparison: Optional[dict], findings: dict[str, str]) -> list[dic
     return out
 
 
-def _read(path: Path) -> Optional[dict]:
-    try:
-        return json.loads(path.read_text())
-    except (OSError, ValueError):
+def _read(path: Path, kind: str) -> Optional[dict]:
+    """The ``kind`` file (summary, comparison) at ``path`` through
+    :func:`harness.models.load_result`, or None when there is none. A committed file that does
+    not validate raises :class:`harness.models.ResultFileError` rather than silently dropping a
+    column of the README table."""
+    from harness.models import load_result
+
+    if not path.is_file():
         return None
+    return load_result(path, kind)
 
 
 def readme_table(out_dir: Union[str, Path]) -> str:
@@ -123,8 +128,8 @@ def readme_table(out_dir: Union[str, Path]) -> str:
     out_dir = Path(out_dir)
     columns, summaries, verdicts = [], {}, {}
     for case, engine in TABLE_COLUMNS:
-        s = _read(out_dir / case / engine / "summary.json")
-        comp = _read(out_dir / case / "comparison.json")
+        s = _read(out_dir / case / engine / "summary.json", "summary")
+        comp = _read(out_dir / case / "comparison.json", "comparison")
         if s is None or comp is None:
             continue
         columns.append((case, engine))
@@ -159,7 +164,7 @@ def readme_table(out_dir: Union[str, Path]) -> str:
 def agreement_table(comparison_path: Union[str, Path]) -> Optional[str]:
     """Markdown table of the engine-against-engine checks of one comparison: both values ± se,
     the difference in combined standard errors, the verdict."""
-    comp = _read(Path(comparison_path))
+    comp = _read(Path(comparison_path), "comparison")
     if comp is None:
         return None
     rows = [c for c in comp.get("checks") or [] if c.get("against") == "yade"]
@@ -228,7 +233,13 @@ def main(argv: Optional[list[str]] = None) -> int:
     args = [a for a in args if a != "--write-prefix"]
     out_dir = Path(args[0]) if args else Path("reports/paper")
     if not write_prefix:
-        print(readme_table(out_dir))
+        from harness.models import ResultFileError
+
+        try:
+            print(readme_table(out_dir))
+        except ResultFileError as exc:
+            print(f"harness.paper_results: {exc}", file=sys.stderr)
+            return 2
         return 0
     import tempfile
 

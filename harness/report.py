@@ -86,13 +86,20 @@ class CaseFiles:
         return listed
 
 
-def _read_json(path: Path, problems: list) -> Optional[Any]:
+def _read_json(path: Path, problems: list, kind: Optional[str] = None) -> Optional[Any]:
+    """The JSON at ``path``, or None when absent. With ``kind`` (summary, comparison) it is read
+    through :func:`harness.models.load_result`; a file that cannot be read or does not validate
+    is left out and its one-line error goes to ``problems`` (shown on the page)."""
     if not path.is_file():
         return None
     try:
+        if kind is not None:
+            from harness.models import load_result
+
+            return load_result(path, kind)
         return json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
-        problems.append(f"{path}: {exc}")
+    except (OSError, ValueError) as exc:  # ResultFileError is a ValueError, already one line
+        problems.append(str(exc) if kind is not None else f"{path}: {exc}")
         return None
 
 
@@ -107,59 +114,50 @@ def read_bench(path: Path, case: Optional[str] = None) -> Optional[dict]:
       ``"machine"`` and ``"startup"`` objects go to the note;
     * an object ``{"columns": [..], "rows": [[..], ..]}`` (rows as lists).
 
+    The file is read through :func:`harness.models.load_result` (kind ``bench``): the shapes
+    without a schema string are normalised to one ``harness.bench/1`` object there
+    (:meth:`harness.models.Bench.migrate`: rows as objects, ``columns`` their order).
+
     Values are shown as they are (numbers to 4 significant digits; objects as compact JSON).
 
     When rows carry a ``"case"`` key and some match ``case``, only those are kept.
     Returns ``{"columns", "rows" (lists), "source", "note"}`` or None (absent or unreadable:
-    an unreadable file gives ``{"error": ...}``)."""
+    an unreadable or invalid file gives ``{"error": ...}``, one line)."""
+    from harness.models import load_result
+
     if not path.is_file():
         return None
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
-        return {"error": f"{path}: {exc}", "source": str(path)}
-    note = ""
-    columns: Optional[list] = None
-    rows = data
-    if isinstance(data, dict):
-        note = str(data.get("note", "") or "")
-        columns = data.get("columns")
-        rows = data.get("rows", [])
-        if isinstance(rows, list) and all(isinstance(r, dict) for r in rows):
-            # harness bench --json (harness.bench/1): the YADE row, the reference row timed in the
-            # same run, and the physics variants join the table; machine and start-up go to the note
-            rows = list(rows)
-            for key in ("reference_same_run", "yade"):
-                if isinstance(data.get(key), dict):
-                    rows.append(dict(data[key], timed="beside YADE" if key == "reference_same_run"
-                                     else data[key].get("timed", "")))
-            rows += [r for r in data.get("variants") or [] if isinstance(r, dict)]
-            extra = []
-            m = data.get("machine")
-            if isinstance(m, dict):
-                extra.append(f"machine {m.get('platform', '?')}, {m.get('cpus', '?')} CPUs")
-            s = data.get("startup")
-            if isinstance(s, dict):
-                extra.append("start-up " + ", ".join(f"{k} = {fmt(v, 3)}" for k, v in s.items()))
-            note = "; ".join([note] * bool(note) + extra)
-    if not isinstance(rows, list):
-        return {"error": f"{path}: expected a list of rows", "source": str(path)}
-    if rows and all(isinstance(r, dict) for r in rows):
-        if case is not None and any("case" in r for r in rows):
-            mine = [r for r in rows if r.get("case") == case]
-            rows = mine or rows
-        cols: list = list(columns or [])
-        for r in rows:
-            for k in r:
-                if k not in cols:
-                    cols.append(k)
-        table = [[r.get(c) for c in cols] for r in rows]
-    elif all(isinstance(r, (list, tuple)) for r in rows):
-        width = max((len(r) for r in rows), default=0)
-        cols = list(columns or [])[:width] + [f"column {i + 1}" for i in range(len(columns or []), width)]
-        table = [list(r) + [None] * (width - len(r)) for r in rows]
-    else:
-        return {"error": f"{path}: rows must be objects or lists", "source": str(path)}
+        data = load_result(path, "bench")
+    except (OSError, ValueError) as exc:  # ResultFileError is a ValueError, already one line
+        return {"error": str(exc) if not isinstance(exc, OSError) else f"{path}: {exc}",
+                "source": str(path)}
+    note = data.get("note") or ""
+    # harness bench --json: the YADE row, the reference row timed in the same run, and the
+    # physics variants join the table; machine and start-up go to the note
+    rows = list(data["rows"])
+    for key in ("reference_same_run", "yade"):
+        if isinstance(data.get(key), dict):
+            rows.append(dict(data[key], timed="beside YADE" if key == "reference_same_run"
+                             else data[key].get("timed", "")))
+    rows += data.get("variants") or []
+    extra = []
+    m = data.get("machine")
+    if isinstance(m, dict):
+        extra.append(f"machine {m.get('platform', '?')}, {m.get('cpus', '?')} CPUs")
+    s = data.get("startup")
+    if isinstance(s, dict):
+        extra.append("start-up " + ", ".join(f"{k} = {fmt(v, 3)}" for k, v in s.items()))
+    note = "; ".join([note] * bool(note) + extra)
+    if case is not None and any("case" in r for r in rows):
+        mine = [r for r in rows if r.get("case") == case]
+        rows = mine or rows
+    cols: list = list(data.get("columns") or [])
+    for r in rows:
+        for k in r:
+            if k not in cols:
+                cols.append(k)
+    table = [[r.get(c) for c in cols] for r in rows]
     return {"columns": [str(c) for c in cols], "rows": table, "source": str(path), "note": note}
 
 
@@ -168,14 +166,14 @@ def read_case(out_dir: Path, case: str) -> CaseFiles:
     out_dir = Path(out_dir)
     d = out_dir / case
     cf = CaseFiles(name=case, dir=d)
-    cf.comparison = _read_json(d / "comparison.json", cf.problems)
+    cf.comparison = _read_json(d / "comparison.json", cf.problems, "comparison")
     from harness.run_state import attempt_failed
 
     for sub in sorted(p for p in d.iterdir() if p.is_dir()) if d.is_dir() else []:
         failed = attempt_failed(sub)
         if failed:
             cf.failed_attempts[sub.name] = failed
-        s = _read_json(sub / "summary.json", cf.problems)
+        s = _read_json(sub / "summary.json", cf.problems, "summary")
         if isinstance(s, dict):
             cf.summaries[str(s.get("engine") or sub.name)] = s
             traj = sub / "trajectory.h5"
@@ -187,7 +185,7 @@ def read_case(out_dir: Path, case: str) -> CaseFiles:
         for engine, runs in (ens.get("runs") or {}).items():
             if runs:
                 sub = Path(runs[0].get("dir", ""))
-                s = _read_json(sub / "summary.json", cf.problems)
+                s = _read_json(sub / "summary.json", cf.problems, "summary")
                 if isinstance(s, dict):
                     cf.summaries[engine] = s
                     if (sub / "trajectory.h5").is_file():

@@ -41,9 +41,10 @@ import numpy as np
 
 from harness.atomic import write_json_atomic
 from harness.case import Analysis as AnalysisSettings
+from harness.models import SUMMARY_SCHEMA, checked
 from harness.stats import AUTO_BLOCKS, MIN_BLOCKS, Estimate
 
-SCHEMA = "harness.summary/1"
+SCHEMA = SUMMARY_SCHEMA              # the model: harness.models.Summary
 #: Version of the analysis (the observables and their errors); a cached summary with another
 #: version is re-analysed from its trajectory (:func:`harness.compare.cached_summary`).
 ANALYSIS_VERSION = 3          # 2: errors from the measured correlation time (harness.stats);
@@ -310,5 +311,6 @@ def build_summary(traj_path: Union[str, Path], loaded, info) -> dict:
 
 
 def write_summary(path: Union[str, Path], summary: dict) -> None:
-    """Write ``summary`` atomically (sorted keys; NaN refused)."""
-    write_json_atomic(path, _clean(summary))
+    """Write ``summary`` atomically (sorted keys; NaN refused), once it validates as
+    :class:`harness.models.Summary` (written as it is: the model changes no byte)."""
+    write_json_atomic(path, checked(_clean(summary), "summary", path))

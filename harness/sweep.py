@@ -36,6 +36,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from harness.atomic import write_json_atomic, write_text_atomic
 from harness.case import EngineName, ObservableName
 from harness.caseio import CaseError, Problem, parse_case, parse_yaml, validate_model
+from harness.models import SWEEP_SCHEMA, checked, load_result
 
 Scalar = Union[float, int, str, bool]
 DEFAULT_TOLERANCES = {
@@ -398,9 +399,10 @@ def sweep_report(result: dict, stability: Optional[dict] = None,
 
 def write_sweep_report(sweep_dir: Union[str, Path], stability_path: Union[str, Path]) -> Path:
     """(Re)write ``sweep_dir/report.html`` from its ``sweep.json`` and the stability map (if the
-    file exists); returns the report path."""
+    file exists); returns the report path. A ``sweep.json`` that does not validate raises
+    :class:`harness.models.ResultFileError` (one line: file, field, fix)."""
     sweep_dir = Path(sweep_dir)
-    result = json.loads((sweep_dir / "sweep.json").read_text())
+    result = load_result(sweep_dir / "sweep.json", "sweep")
     stability_path = Path(stability_path)
     stability = None
     if stability_path.is_file():
@@ -461,12 +463,12 @@ def run_sweep(path: Union[str, Path], out: Path, *, scheduler: Optional[str] = N
     results = _execute(tasks, scheduler, workers, log)
     for r, settings in zip(results, meta):
         r["settings"] = settings
-    result = {"schema": "harness.sweep/1", "name": spec.name, "description": spec.description,
+    result = {"schema": SWEEP_SCHEMA, "name": spec.name, "description": spec.description,
               "base": spec.base, "axes": spec.axes, "observables": list(spec.observables),
               "points": results, "wall_time_s": time.perf_counter() - t0,
               "scheduler": scheduler or f"local pool ({workers or os.cpu_count()} workers)"}
     result["analysis"] = analyse(spec, results)
-    write_json_atomic(sweep_dir / "sweep.json", result)
+    write_json_atomic(sweep_dir / "sweep.json", checked(result, "sweep", sweep_dir / "sweep.json"))
     write_sweep_report(sweep_dir, Path(out) / STABILITY_FILE)
     return result
 

@@ -122,19 +122,25 @@ def synthetic_results(out: Path, work: Path) -> Path:
 
 def missing_results(out: Path) -> Path:
     """``out/synthetic_missing``: one engine whose summary lacks almost every curve, a
-    comparison with a single not-computed check, no case text anywhere."""
+    comparison with a single not-computed check, no case text anywhere (both files still
+    carry every key their models require: harness.models)."""
     case_dir = out / MISSING
     write_json_atomic(case_dir / "reference" / "summary.json", {
         "schema": "harness.summary/1", "case": MISSING, "engine": "reference",
         "engine_version": "reference test", "n_particles": 10, "steps": 5, "strain": 0.0,
         "wall_time_s": 0.1, "ns_per_particle_step": 9.0,
+        "analysis": {"units": {"length": "mean diameter D"}, "mean_diameter": 1.0,
+                     "steady_state": {"reason": "no shear-phase frames"}, "errors": {},
+                     "nonaffine_source": None, "spectrum_source": None, "settings": {}},
         "observables": {"flatness": {"tau": [], "x": [], "y": [],
                                      "reason": "no shear-phase frames <phase 2>"}},
         "curves": {"pdf": {"short": {"reason": "window None not available", "tau": None}},
                    "snapshot": {"reason": "fewer than 2 steady-state frames"}},
         "notes": ["steady state: no shear-phase frames"]})
     write_json_atomic(case_dir / "comparison.json", {
-        "schema": "harness.comparison/1", "case": MISSING, "passed": False,
+        "schema": "harness.comparison/1", "case": MISSING, "case_hash": "0" * 64, "tier": "ci",
+        "engines": ["reference"], "reused": {"reference": False}, "passed": False,
+        "n_checks": 1, "n_failed": 0, "n_not_computed": 1,
         "checks": [{"observable": "flatness_long", "engine": "reference", "against": "paper",
                     "value": None, "expected": 0.0, "tolerance": "+-0.5: wide", "passed": False,
                     "status": "not computed", "reason": "no shear-phase frames"}]})
@@ -340,7 +346,7 @@ def test_bench_json_of_harness_bench(tmp_path):
         "schema": "harness.bench/1",
         "rows": [{"engine": "reference", "n": 1000, "variant": "exact", "threads": 1,
                   "ns_per_particle_step": 90.0}],
-        "machine": {"platform": "Linux-x", "cpus": 2, "python": "3.11"},
+        "machine": {"platform": "Linux-x", "cpus": 2, "python": "3.11", "processor": "x86_64"},
         "yade": {"engine": "yade", "n": 4000, "threads": 1, "ns_per_particle_step": 700.0,
                  "ratio_to_reference": 7.5},
         "reference_same_run": {"engine": "reference", "n": 4000, "threads": 1,

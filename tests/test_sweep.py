@@ -65,8 +65,10 @@ def test_sweep_report_shows_the_stability_map(tmp_path):
 
     d = tmp_path / "sweeps" / "s"
     d.mkdir(parents=True)
-    result = {"name": "s", "description": "d", "base": "b.yaml", "observables": ["solid_fraction"],
-              "points": [], "analysis": {"reference_point": {}, "recommendations": [], "fronts": {}}}
+    result = {"schema": "harness.sweep/1", "name": "s", "description": "d", "base": "b.yaml",
+              "axes": {"packing.seed": [1]}, "observables": ["solid_fraction"], "points": [],
+              "wall_time_s": 0.0, "scheduler": "local pool (1 workers)",
+              "analysis": {"reference_point": None, "recommendations": [], "fronts": {}}}
     (d / "sweep.json").write_text(json.dumps(result))
     missing = write_sweep_report(d, tmp_path / "stability.json").read_text()
     assert "No stability map" in missing and "python -m harness.stability" in missing
