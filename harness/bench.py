@@ -18,8 +18,6 @@ kept under ``~/.cache/granulence-harness/bench/``.
 """
 from __future__ import annotations
 
-import dataclasses
-import json
 import math
 import os
 import statistics
@@ -239,6 +237,9 @@ def bench_cli(args) -> int:
     result = run_bench(sizes, threads, args.steps, yade=not args.no_yade, variants=args.variants)
     print(format_rows(result))
     if args.json:
+        from harness.tables import bench_table, write_csv
+
         write_json_atomic(args.json, checked(result, "bench", args.json))
-        print(f"written: {args.json}")
+        csv = write_csv(Path(args.json).with_suffix(".csv"), bench_table(result))
+        print(f"written: {args.json} (and {csv})")
     return 0

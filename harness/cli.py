@@ -127,9 +127,10 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
-    from harness.models import ResultFileError
+    from harness.models import ResultFileError, load_result
     from harness.report import write_reports
     from harness.sweep import STABILITY_FILE, write_sweep_report
+    from harness.tables import sweep_table, write_csv
 
     out = Path(args.dir)
     index = write_reports(out)
@@ -138,6 +139,8 @@ def _cmd_report(args: argparse.Namespace) -> int:
     for sweep_json in sorted(out.glob("sweeps/*/sweep.json")):
         try:
             print(write_sweep_report(sweep_json.parent, out / STABILITY_FILE))
+            # the flat table beside the JSON (derived from it: a committed sweep gets one too)
+            write_csv(sweep_json.with_name("sweep.csv"), sweep_table(load_result(sweep_json, "sweep")))
         except ResultFileError as exc:  # a bad file, not a bug: say which and go on
             print(f"harness report: {exc}", file=sys.stderr)
             rc = EXIT_BAD

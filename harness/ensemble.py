@@ -213,4 +213,7 @@ def compare_ensemble(loaded: LoadedCase, out: Path, *, engines: Optional[list[st
               "n_not_computed": sum(1 for c in checks if c["status"] == "not computed")}
     path = Path(out) / case.name / "comparison.json"
     write_json_atomic(path, checked(result, "comparison", path))
+    from harness.tables import per_seed_table, write_csv
+
+    write_csv(path.with_name("per_seed.csv"), per_seed_table(result))
     return result

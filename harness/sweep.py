@@ -164,12 +164,17 @@ def _execute(tasks: list[tuple], scheduler: Optional[str], workers: Optional[int
         with Client(scheduler) as client:
             futures = client.map(lambda t: _run_point_in_worker(*t), tasks, pure=False)
             return client.gather(futures)
+    from harness.progress import bar
+
     n = max(1, min(len(tasks), workers or (os.cpu_count() or 1)))
+    points_bar = bar(len(tasks), "runs", "run")
     if n == 1:
         out = []
         for k, t in enumerate(tasks):
             out.append(run_point(*t))
+            points_bar.update(1)
             log(f"  point {k + 1}/{len(tasks)}: {out[-1]['case']} ({out[-1]['engine']})")
+        points_bar.close()
         return out
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
@@ -180,7 +185,9 @@ def _execute(tasks: list[tuple], scheduler: Optional[str], workers: Optional[int
         out = []
         for k, f in enumerate(futs):
             out.append(f.result())
+            points_bar.update(1)
             log(f"  point {k + 1}/{len(tasks)}: {out[-1]['case']} ({out[-1]['engine']})")
+        points_bar.close()
         return out
 
 
@@ -469,6 +476,9 @@ def run_sweep(path: Union[str, Path], out: Path, *, scheduler: Optional[str] = N
               "scheduler": scheduler or f"local pool ({workers or os.cpu_count()} workers)"}
     result["analysis"] = analyse(spec, results)
     write_json_atomic(sweep_dir / "sweep.json", checked(result, "sweep", sweep_dir / "sweep.json"))
+    from harness.tables import sweep_table, write_csv
+
+    write_csv(sweep_dir / "sweep.csv", sweep_table(result))
     write_sweep_report(sweep_dir, Path(out) / STABILITY_FILE)
     return result
 

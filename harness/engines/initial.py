@@ -9,8 +9,6 @@ from __future__ import annotations
 import fcntl
 import hashlib
 import json
-import os
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -61,12 +59,16 @@ def build_initial_state(loaded: LoadedCase, *, quiet: bool = False):
                                       seed=p.seed, loose_solid_fraction=p.loose_solid_fraction,
                                       aspect_ratio=p.aspect_ratio, density=mat.density,
                                       thickness=mat.thickness))
-    show = not quiet and os.environ.get("CI") != "true" and sys.stderr.isatty()
+    from harness.progress import bar
+
+    # the compaction stops at convergence: a step counter with the servo's state, no total
+    prep_bar = bar(None, f"preparing {case.name}", "step", quiet=quiet)
 
     def progress(step: int, pressure: float, unbalanced: float) -> None:
-        if show and step % 10_000 == 0:
-            print(f"\r  preparing {case.name}: step {step}, P = {pressure:.4g}, "
-                  f"unbalanced = {unbalanced:.3g}   ", end="", file=sys.stderr, flush=True)
+        if step % 10_000 == 0:
+            prep_bar.update(step - prep_bar.n)
+            prep_bar.set_postfix_str(f"P = {pressure:.4g}, unbalanced = {unbalanced:.3g}",
+                                     refresh=False)
 
     state = compact(loose, engine_params_for(loaded, threads=case.numerics.threads),
                     CompactionSpec(pressure=float(case.protocol.pressure),
@@ -74,8 +76,7 @@ def build_initial_state(loaded: LoadedCase, *, quiet: bool = False):
                                    damping=prep.damping, pressure_tolerance=prep.pressure_tolerance,
                                    unbalanced_force=prep.unbalanced_force, max_steps=prep.max_steps),
                     progress=progress)
-    if show:
-        print(file=sys.stderr)
+    prep_bar.close()
     state.meta["dt"] = time_step(case)
     state.meta["radius_bounds"] = list(radius_bounds(case))
     return state

@@ -238,13 +238,10 @@ def run_reference(loaded: LoadedCase, plan: RunPlan, initial_state: Path, run_di
     print(f"reference engine {version}: {init.n} discs, {plan.total_steps} steps, dt = {plan.dt:.6g}",
           file=log, flush=True)
 
-    show = os.environ.get("CI") != "true" and sys.stderr.isatty()
-    bar = None
-    if show:
-        from tqdm import tqdm
+    from harness.progress import bar as progress_bar, shown
 
-        bar = tqdm(total=plan.total_steps, initial=sim.step, unit="step", unit_scale=True,
-                   desc=f"reference {loaded.case.name}", leave=False, file=sys.stderr)
+    bar = progress_bar(plan.total_steps, f"reference {loaded.case.name}", "step",
+                       initial=sim.step) if shown() else None
     last_ckpt = time.perf_counter()
     try:
         origins = set(plan.fitting_bursts())

@@ -16,7 +16,6 @@ import os
 import shutil
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 from typing import Optional
@@ -125,10 +124,9 @@ def exit_error(returncode: int, log_path: Path, frames_done: int, n_frames: int)
 
 
 def _progress(total: int, desc: str):
-    from tqdm import tqdm
+    from harness.progress import bar
 
-    disable = os.environ.get("CI") == "true" or not sys.stderr.isatty()
-    return tqdm(total=total, unit="frame", desc=desc, disable=disable, leave=False)
+    return bar(total, desc, "frame")
 
 
 def _kill_group(proc: subprocess.Popen) -> None:
