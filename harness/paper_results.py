@@ -6,6 +6,7 @@ against the paper *why* it is (not) reproduced, citing the measurement that show
 run): the verdict and the numbers come from ``comparison.json``, only the explanation is prose.
 
     python -m harness.paper_results [DIR]     # prints the README table of DIR (default reports/paper)
+    python -m harness.paper_results [DIR] --readme README.md   # writes it between the markers
     python -m harness.paper_results --write-prefix [DIR]   # reruns the shortened paper_4000
 
 The shortened paper_4000 (shear strain 0.5 instead of 2.2, steady state taken from 0.1) is the
@@ -32,10 +33,12 @@ PREFIX_OBSERVABLES = ("solid_fraction", "coordination", "coordination_nonrattler
                       "friction_coefficient")
 # (case, engine) columns of the README table, in order; a missing one is left out.
 TABLE_COLUMNS = (("paper_4000", "reference"), ("paper_yade_2000", "reference"),
-                 ("paper_yade_2000", "yade"))
+                 ("paper_yade_2000", "yade"), ("paper_dt_k1e4", "reference"),
+                 ("paper_dt_yade_1000", "reference"), ("paper_dt_yade_1000", "yade"))
 ENGINE_NAME = {"reference": "reference", "yade": "YADE"}
-AGREEMENT_CASE = "paper_yade_2000"  # the engine-against-engine table under the paper table
-TABLE_START = "<!-- paper-table:start (python -m harness.paper_results reports/paper) -->"
+#: the engine-against-engine tables under the paper table (a missing one is left out)
+AGREEMENT_CASES = ("paper_yade_2000", "paper_dt_yade_1000")
+TABLE_START = "<!-- paper-table:start (python -m harness.paper_results reports/paper --readme README.md) -->"
 TABLE_END = "<!-- paper-table:end -->"
 
 
@@ -142,7 +145,7 @@ def readme_table(out_dir: Union[str, Path]) -> str:
         if obs not in observables:
             observables.append(obs)
     head = ["observable", "paper"] + [
-        f"{ENGINE_NAME[e]}, N = {summaries[(c, e)].get('n_particles')}, strain "
+        f"`{c}`: {ENGINE_NAME[e]}, N = {summaries[(c, e)].get('n_particles')}, strain "
         f"{summaries[(c, e)].get('strain', 0):.2f}" for c, e in columns]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for obs in observables:
@@ -157,8 +160,9 @@ def readme_table(out_dir: Union[str, Path]) -> str:
             row.append(f"{_pm(chk.get('value'), chk.get('stderr'))} {mark}"
                        + (f" (± {band:g})" if band is not None else ""))
         lines.append("| " + " | ".join(row) + " |")
-    agreement = agreement_table(out_dir / AGREEMENT_CASE / "comparison.json")
-    return "\n".join(lines) + ("\n\n" + agreement if agreement else "")
+    tables = [t for t in (agreement_table(out_dir / case / "comparison.json")
+                          for case in AGREEMENT_CASES) if t]
+    return "\n\n".join(["\n".join(lines)] + tables)
 
 
 def agreement_table(comparison_path: Union[str, Path]) -> Optional[str]:
@@ -192,6 +196,23 @@ def readme_block(text: str) -> Optional[str]:
     except ValueError:
         return None
     return text[start:end].strip()
+
+
+def write_readme_block(readme: Path, table: str) -> int:
+    """Replace the table between the markers of ``readme`` (exit 2 when they are missing)."""
+    from harness.atomic import write_text_atomic
+
+    text = readme.read_text(encoding="utf-8")
+    try:
+        start = text.index(TABLE_START) + len(TABLE_START)
+        end = text.index(TABLE_END, start)
+    except ValueError:
+        print(f"harness.paper_results: {readme}: no '{TABLE_START}' ... '{TABLE_END}' markers; "
+              "add them where the table goes", file=sys.stderr)
+        return 2
+    write_text_atomic(readme, text[:start] + "\n" + table + "\n" + text[end:])
+    print(f"written: {readme}")
+    return 0
 
 
 def shortened_case_text(case_text: str) -> str:
@@ -230,17 +251,28 @@ def run_prefix(case_path: Union[str, Path], work_dir: Union[str, Path]) -> dict:
 def main(argv: Optional[list[str]] = None) -> int:
     args = list(sys.argv[1:] if argv is None else argv)
     write_prefix = "--write-prefix" in args
+    readme = None
+    if "--readme" in args:
+        k = args.index("--readme")
+        if k + 1 >= len(args):
+            print("harness.paper_results: --readme needs the README file", file=sys.stderr)
+            return 2
+        readme = Path(args[k + 1])
+        del args[k:k + 2]
     args = [a for a in args if a != "--write-prefix"]
     out_dir = Path(args[0]) if args else Path("reports/paper")
     if not write_prefix:
         from harness.models import ResultFileError
 
         try:
-            print(readme_table(out_dir))
+            table = readme_table(out_dir)
         except ResultFileError as exc:
             print(f"harness.paper_results: {exc}", file=sys.stderr)
             return 2
-        return 0
+        if readme is None:
+            print(table)
+            return 0
+        return write_readme_block(readme, table)
     import tempfile
 
     from harness.atomic import write_json_atomic
