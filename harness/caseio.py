@@ -18,7 +18,8 @@ from typing import Any, Union, get_args, get_origin
 import yaml
 from pydantic import BaseModel, ValidationError
 
-from harness.case import Case, cross_field_problems
+from harness.case import Case
+from harness.case_rules import cross_field_problems
 from harness.case_bounds import derived_problems
 from harness.run_plan import analysis_window_problems
 

@@ -305,7 +305,7 @@ def engine_selection(loaded: LoadedCase, engines: Optional[list[str]]) -> list[s
     extra = [e for e in dict.fromkeys(engines) if e not in loaded.case.engines]
     if extra:
         # the case's engine-specific rules (YADE's, say) for the engines it does not list
-        from harness.case import cross_field_problems
+        from harness.case_rules import cross_field_problems
 
         widened = loaded.case.model_copy(update={"engines": loaded.case.engines + extra})
         problems = cross_field_problems(widened)
