@@ -89,7 +89,7 @@ class Estimate:
 
     def to_dict(self) -> dict:
         """JSON form: value, stderr, and how the error was obtained (or a reason)."""
-        d: dict = {"value": _finite_or_none(self.value), "stderr": _finite_or_none(self.stderr)}
+        d: dict = {"value": finite_or_none(self.value), "stderr": finite_or_none(self.stderr)}
         if self.value is None or d["value"] is None:
             d["value"] = None
             d["stderr"] = None
@@ -101,15 +101,24 @@ class Estimate:
             d["n_blocks"] = int(self.n_blocks)
             d["dof"] = int(self.dof)
             d["n_samples"] = int(self.n_samples)
-            d["block_strain"] = _finite_or_none(self.block_strain)
+            d["block_strain"] = finite_or_none(self.block_strain)
             ci = ci95(self)
             d["ci95"] = None if ci is None else [float(ci[0]), float(ci[1])]
         for k, v in self.extra.items():
             d[k] = v
         return d
 
+    def brief(self) -> dict:
+        """value and stderr only (and the reason when there is no value): a component beside
+        a headline in summary.json (e.g. alpha of x and y beside the x/y mean)."""
+        d: dict = {"value": self.value, "stderr": self.stderr}
+        if self.value is None:
+            d["reason"] = self.reason
+        return d
 
-def _finite_or_none(x) -> Optional[float]:
+
+def finite_or_none(x) -> Optional[float]:
+    """``float(x)``, or None for None, NaN and infinities (JSON has no NaN)."""
     if x is None:
         return None
     x = float(x)

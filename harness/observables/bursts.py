@@ -19,20 +19,23 @@ from typing import Any, Optional
 
 import numpy as np
 
-from harness.observables._base import Analysis, result
+from harness.observables._base import Observable, result, settings_or_default
+from harness.observables._moments import flatness_from_sums
 from harness.observables.frames import SteadyState, mean_diameter, resolve_steady
 from harness.stats import block_index
 from harness.trajectory import Trajectory
 
 
-class BurstWindows(Analysis):
+class BurstWindows(Observable):
     """Moments of the burst increments, per lag and block of origins.
 
     Parameters: ``n_blocks``, ``pdf_edges`` (bins of ``v/v_rms``; None: no histogram),
     ``steady`` (a :class:`SteadyState`, computed or not; None: detect), ``pairs`` (also the
     pair sums). Results: ``available`` (bool), ``reason``, ``lags`` [K] (steps), ``tau`` [K]
     (strain), ``sums`` [K, nb, 5], ``hist`` [K, bins, 2], ``pair_sums`` [K, nb, 3],
-    ``n_origins`` (bursts used), ``n_pairs`` (mean pairs per origin).
+    ``n_origins`` (bursts used), ``n_pairs`` (mean pairs per origin). Not in summary.json by
+    itself: its sums are the windows below one frame of :class:`TracerVelocities` and of the
+    dispersions; ``to_dict`` gives what was measured.
     """
 
     def __init__(self, n_blocks: int = 8, pdf_edges: Optional[np.ndarray] = None,
@@ -41,6 +44,11 @@ class BurstWindows(Analysis):
         self.pdf_edges = None if pdf_edges is None else np.asarray(pdf_edges, np.float64)
         self.steady = steady
         self.pairs = bool(pairs)
+
+    @classmethod
+    def from_settings(cls, settings: Any = None, steady: Any = None,
+                      pdf_edges: Optional[np.ndarray] = None) -> "BurstWindows":
+        return cls(settings_or_default(settings).n_blocks, pdf_edges, steady)
 
     def compute(self, traj: Trajectory) -> "BurstWindows":
         st = resolve_steady(self.steady, traj)
@@ -158,3 +166,22 @@ class BurstWindows(Analysis):
     @result
     def n_pairs(self) -> float:
         return self._n_pairs
+
+    def to_dict(self) -> dict:
+        """What was measured: lags (steps), windows (strain), bursts and pairs used, or why not."""
+        d = {"available": self._reason is None, "lags": self._lags, "tau": self._tau,
+             "n_origins": self._n_orig, "n_pairs": self._n_pairs}
+        if self._reason:
+            d["reason"] = self._reason
+        return d
+
+    def _plot(self, ax: Any) -> Any:
+        """Flatness of the burst increments per lag (the tracer curve below one frame)."""
+        F = flatness_from_sums(self._sums.sum(axis=1).T)
+        for c, name in enumerate("xy"):
+            ax.plot(self._tau, F[c], marker="o", ms=3, lw=0.8, label=f"$F_{name}$")
+        ax.set_xscale("log")
+        ax.set_xlabel(r"$\tau$ (strain)")
+        ax.set_ylabel("flatness F (bursts)")
+        ax.legend(fontsize="small")
+        return ax

@@ -31,7 +31,7 @@ from typing import Any, Optional
 
 import numpy as np
 
-from harness.observables._base import Analysis, result
+from harness.observables._base import Observable, SummaryPart, result, settings_or_default
 from harness.observables._moments import choose_lags, displacement_moments, pair_moments
 from harness.observables.bursts import BurstWindows
 from harness.observables.nonaffine import resolve_nonaffine
@@ -51,8 +51,10 @@ def _lam_xy(t: np.ndarray) -> np.ndarray:
                      np.sqrt(0.5 * (t[..., 0] + t[..., 1]) / t[..., 2])], axis=-1)
 
 
-class _Dispersion(Analysis):
+class _Dispersion(Observable):
     _label = "dispersion"
+    #: summary.json names: the ``observables`` entry of alpha, the ``curves`` entry of lambda
+    _summary_keys = ("", "")
 
     def __init__(self, tau_min: Optional[float] = None, tau_max: float = 1.0, n_tau: int = 20,
                  fit_tau_min: Optional[float] = None, fit_tau_max: Optional[float] = None,
@@ -63,6 +65,25 @@ class _Dispersion(Analysis):
         self.n_blocks = int(n_blocks)
         self.steady, self.nonaffine, self.bursts = steady, nonaffine, bursts
         self.errors = errors        # 'auto': from the correlation time; 'fixed': n_blocks blocks
+
+    @classmethod
+    def from_settings(cls, settings: Any = None, steady: Any = None, nonaffine: Any = None,
+                      **inputs) -> "_Dispersion":
+        """The windows of the settings and the fit range ``diffusion_tau_min`` ..
+        ``diffusion_tau_max`` (each None: the window range); ``inputs``: ``bursts``, and for
+        single particles ``tracers``."""
+        a = settings_or_default(settings)
+        lo = a.diffusion_tau_min if a.diffusion_tau_min is not None else a.tau_min
+        hi = a.diffusion_tau_max if a.diffusion_tau_max is not None else a.tau_max
+        return cls(a.tau_min, a.tau_max, a.n_tau, lo, hi, a.n_blocks, steady=steady,
+                   nonaffine=nonaffine, **inputs)
+
+    def _start(self, traj: Trajectory):
+        """(non-affine displacement, steady state, ds [F,N,2], F) of ``compute``."""
+        na = resolve_nonaffine(self.nonaffine, traj, self.steady)
+        self.nonaffine = na
+        self._reason = na.steady_state.reason
+        return na, na.steady_state, na.displacement, na.displacement.shape[0]
 
     @property
     def _auto(self) -> bool:
@@ -292,8 +313,32 @@ class _Dispersion(Analysis):
     def reason(self) -> Optional[str]:
         return self._reason
 
-    def plot(self, ax: Any = None) -> Any:
-        ax = self._axes(ax)
+    def to_dict(self) -> dict:
+        """The ``diffusion_exponent`` (pairs) / ``diffusion_exponent_single`` entry of
+        summary.json: alpha of the x/y mean, of x and y, per decade."""
+        d = self.alpha.to_dict()
+        d.setdefault("tau_min", self._fit_range[0])
+        d.setdefault("tau_max", self._fit_range[1])
+        d["x"] = self.alpha_x.brief()
+        d["y"] = self.alpha_y.brief()
+        d["per_decade"] = self.alpha_per_decade
+        return d
+
+    def curve(self) -> dict:
+        """The ``pair_dispersion`` / ``single_dispersion`` curve of summary.json."""
+        return {"tau": self._tau, "x": self._lam[:, 0], "y": self._lam[:, 1],
+                "x_stderr": self._lam_se[:, 0], "y_stderr": self._lam_se[:, 1],
+                "n_origins": self._n_orig, "unit": "D", "source": [str(x) for x in self._source],
+                "local_slope": self._slope}
+
+    def summary_part(self) -> SummaryPart:
+        alpha, curve = self._summary_keys
+        return SummaryPart(observables={alpha: self.to_dict()}, curves={curve: self.curve()})
+
+    def _nothing_to_plot(self) -> Optional[str]:
+        return self._reason or (None if self._tau.size else "no window measured")
+
+    def _plot(self, ax: Any) -> Any:
         for c, name in enumerate("xy"):
             ax.errorbar(self._tau, self._lam[:, c], yerr=self._lam_se[:, c], marker="o", ms=3,
                         lw=0.8, label=rf"$\lambda_{name}$")
@@ -323,14 +368,10 @@ class PairDispersion(_Dispersion):
     """
 
     _label = "pairs in contact at the window start"
+    _summary_keys = ("diffusion_exponent", "pair_dispersion")
 
     def compute(self, traj: Trajectory) -> "PairDispersion":
-        na = resolve_nonaffine(self.nonaffine, traj, self.steady)
-        self.nonaffine = na
-        st = na.steady_state
-        ds = na.displacement
-        nf = ds.shape[0]
-        self._reason = st.reason
+        na, st, ds, nf = self._start(traj)
         frames = na.frames
         steps = traj.step[frames] if frames.size else np.zeros(0, np.int64)
         origins, pairs = [], []
@@ -382,6 +423,17 @@ class PairDispersion(_Dispersion):
     def n_pairs(self) -> float:
         return self._n_pairs
 
+    def curve(self) -> dict:
+        d = {**super().curve(), "mean_pairs_per_origin": self._n_pairs}
+        if self._reason:
+            d["reason"] = self._reason
+        return d
+
+    def summary_part(self) -> SummaryPart:
+        part = super().summary_part()
+        part.notes = [f"pair dispersion: {n}" for n in self._notes]
+        return part
+
 
 class SingleParticleDispersion(_Dispersion):
     """``lambda(tau)`` of single particles (rms non-affine displacement) and its exponent.
@@ -392,18 +444,14 @@ class SingleParticleDispersion(_Dispersion):
     """
 
     _label = "single particles"
+    _summary_keys = ("diffusion_exponent_single", "single_dispersion")
 
     def __init__(self, *args, tracers: Any = None, **kw):
         super().__init__(*args, **kw)
         self.tracers = tracers
 
     def compute(self, traj: Trajectory) -> "SingleParticleDispersion":
-        na = resolve_nonaffine(self.nonaffine, traj, self.steady)
-        self.nonaffine = na
-        st = na.steady_state
-        ds = na.displacement
-        nf = ds.shape[0]
-        self._reason = st.reason
+        na, st, ds, nf = self._start(traj)
         tr = self.tracers
         self._notes = []
         if (tr is not None and tr.computed and tr.nonaffine is na

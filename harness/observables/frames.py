@@ -16,13 +16,12 @@
 """
 from __future__ import annotations
 
-import math
 from typing import Any, Optional
 
 import numpy as np
 
-from harness.observables._base import Analysis, result
-from harness.stats import mser
+from harness.observables._base import Observable, SummaryPart, result, settings_or_default
+from harness.stats import finite_or_none, mser
 from harness.trajectory import PHASES, Trajectory
 
 SHEAR = PHASES["shear"]
@@ -86,7 +85,7 @@ def _longest_regular_run(strain: np.ndarray) -> tuple[int, int, float]:
     return best_a, best_a + best + 1, float(np.mean(seg))
 
 
-class SteadyState(Analysis):
+class SteadyState(Observable):
     """Steady-state frames of a sheared trajectory.
 
     Parameters: ``steady_state_strain`` (None: detect, see the module docstring), ``batch`` (MSER
@@ -99,7 +98,19 @@ class SteadyState(Analysis):
         self.steady_state_strain = steady_state_strain
         self.batch = int(batch)
 
+    @classmethod
+    def from_settings(cls, settings: Any = None) -> "SteadyState":
+        """From the case's analysis settings (``steady_state_strain``)."""
+        return cls(settings_or_default(settings).steady_state_strain)
+
     def compute(self, traj: Trajectory) -> "SteadyState":
+        self._find(traj)
+        f = self._frames
+        self._strain_range = ([float(traj.strain[f[0]]), float(traj.strain[f[-1]])]
+                              if f.size else None)
+        return self._done()
+
+    def _find(self, traj: Trajectory) -> None:
         self._reason: Optional[str] = None
         self._detail: dict[str, Any] = {}
         self._start: Optional[float] = None
@@ -111,7 +122,7 @@ class SteadyState(Analysis):
         if shear.size == 0:
             self._reason = "no shear-phase frames (phase == 2) in the trajectory"
             self._method = "case" if self.steady_state_strain is not None else "mser5"
-            return self._done()
+            return
         if self.steady_state_strain is not None:
             self._method = "case"
             self._start = float(self.steady_state_strain)
@@ -138,7 +149,7 @@ class SteadyState(Analysis):
             self._reason = (f"fewer than 2 shear frames at strain >= {self._start:.6g} "
                             f"(shear reaches {float(self._shear_strain[-1]):.6g})")
             self._frames = sel
-            return self._done()
+            return
         a, b, step = _longest_regular_run(traj.strain[sel])
         dropped = int(sel.size - (b - a))
         self._detail["dropped_irregular_frames"] = dropped
@@ -146,7 +157,6 @@ class SteadyState(Analysis):
         self._interval = step
         if not (step > 0) or self._frames.size < 2:
             self._reason = "the strain does not advance between the steady-state frames"
-        return self._done()
 
     # -- results ---------------------------------------------------------------------------------
     @result
@@ -189,18 +199,31 @@ class SteadyState(Analysis):
         return traj.strain[self.frames]
 
     def to_dict(self, traj: Optional[Trajectory] = None) -> dict:
-        d: dict[str, Any] = {"method": self.method, "start_strain": _f(self._start),
-                             "n_frames": self.n_frames, "frame_interval_strain": _f(self._interval),
+        """The ``analysis.steady_state`` entry of summary.json (``traj``: unused, kept for
+        callers that pass it; the strain range is kept by ``compute``)."""
+        d: dict[str, Any] = {"method": self.method, "start_strain": finite_or_none(self._start),
+                             "n_frames": self.n_frames,
+                             "frame_interval_strain": finite_or_none(self._interval),
                              "detail": self.detail}
-        if traj is not None and self._frames.size:
-            d["strain_range"] = [float(traj.strain[self._frames[0]]),
-                                 float(traj.strain[self._frames[-1]])]
+        if self._strain_range is not None:
+            d["strain_range"] = list(self._strain_range)
         if self._reason:
             d["reason"] = self._reason
         return d
 
-    def plot(self, ax: Any = None, traj: Optional[Trajectory] = None) -> Any:
-        ax = self._axes(ax)
+    def summary_part(self) -> SummaryPart:
+        notes = []
+        if self.reason:
+            notes.append(f"steady state: {self.reason}")
+        elif self.detail.get("at_limit"):
+            notes.append("steady state: MSER minimum at the largest truncation allowed (half the "
+                         "shear frames); the run may not have reached a steady state")
+        return SummaryPart(analysis={"steady_state": self.to_dict()}, notes=notes)
+
+    def _nothing_to_plot(self) -> Optional[str]:
+        return self._reason if self._shear.size == 0 else None
+
+    def _plot(self, ax: Any, traj: Optional[Trajectory] = None) -> Any:
         if traj is not None and self._shear.size:
             ax.plot(self._shear_strain, solid_fraction_series(traj, self._shear), lw=0.8,
                     label="solid fraction")
@@ -209,10 +232,6 @@ class SteadyState(Analysis):
         ax.set_xlabel("shear strain")
         ax.legend(fontsize="small")
         return ax
-
-
-def _f(x: Optional[float]) -> Optional[float]:
-    return None if x is None or not math.isfinite(float(x)) else float(x)
 
 
 def resolve_steady(steady: Any, traj: Trajectory) -> SteadyState:

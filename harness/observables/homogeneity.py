@@ -44,13 +44,14 @@ from typing import Any, Optional
 
 import numpy as np
 
-from harness.observables._base import Analysis, result
+from harness.observables._base import Observable, SummaryPart, result, settings_or_default
 from harness.observables.frames import mean_diameter
 from harness.observables.nonaffine import resolve_nonaffine
 from harness.stats import Estimate
 from harness.trajectory import Trajectory
 
 ALPHA = 0.01
+SUMMARY_WINDOW = 0.5        # strain per window of the summary's homogeneity check
 
 
 def profile_modes(y: np.ndarray, u: np.ndarray, m_max: int) -> np.ndarray:
@@ -73,7 +74,7 @@ def threshold(m_max: int, n_windows: int, alpha: float = ALPHA) -> float:
     return float(1.0 - (alpha / max(1, n_windows)) ** (1.0 / (m_max - 1)))
 
 
-class Homogeneity(Analysis):
+class Homogeneity(Observable):
     """Mean non-affine velocity profiles per strain window and the localization index.
 
     Parameters: ``window`` (strain per window), ``n_bins`` (profile bins; ``M = n_bins / 2``
@@ -93,6 +94,15 @@ class Homogeneity(Analysis):
             raise ValueError("window must be > 0")
         self.window, self.n_bins, self.alpha = float(window), int(n_bins), float(alpha)
         self.nonaffine, self.steady = nonaffine, steady
+
+    @classmethod
+    def from_settings(cls, settings: Any = None, steady: Any = None,
+                      nonaffine: Any = None) -> "Homogeneity":
+        """Windows of ``SUMMARY_WINDOW`` strain (not a case setting); ``settings`` only for the
+        steady state when neither ``steady`` nor ``nonaffine`` is given."""
+        if steady is None and nonaffine is None:
+            steady = settings_or_default(settings).steady_state_strain
+        return cls(window=SUMMARY_WINDOW, nonaffine=nonaffine, steady=steady)
 
     def compute(self, traj: Trajectory) -> "Homogeneity":
         na = resolve_nonaffine(self.nonaffine, traj, self.steady)
@@ -233,8 +243,19 @@ class Homogeneity(Analysis):
             out["reason"] = self._reason
         return out
 
-    def plot(self, ax: Any = None) -> Any:
-        ax = self._axes(ax)
+    def summary_part(self) -> SummaryPart:
+        notes = []
+        if self.flagged_ranges:
+            notes.append("homogeneity: the mean non-affine velocity profile u_x(y) is localized "
+                         "(index above the homogeneous-flow threshold) over strain "
+                         + ", ".join(f"{lo:.3g}-{hi:.3g}" for lo, hi in self.flagged_ranges))
+        return SummaryPart(observables={"homogeneity": self.to_dict()},
+                           curves={"homogeneity": self.curve()}, notes=notes)
+
+    def _nothing_to_plot(self) -> Optional[str]:
+        return self._reason or (None if self._index.size else "not computed: no window")
+
+    def _plot(self, ax: Any) -> Any:
         yc = self.bin_centres
         for w in range(self._index.size):
             ax.plot(self._py[w, :, 0], yc, "-" if self._flagged[w] else ":", lw=0.8,

@@ -19,7 +19,7 @@ from typing import Any, Iterator, Optional
 
 import numpy as np
 
-from harness.observables._base import Analysis, result
+from harness.observables._base import Observable, SummaryPart, result, settings_or_default
 from harness.observables.frames import mean_diameter, resolve_steady, unflip_cells
 from harness.trajectory import Trajectory
 
@@ -58,12 +58,16 @@ def frame_increments(traj: Trajectory, frames: np.ndarray) -> Iterator[tuple[int
             prev = x
 
 
-class NonAffineDisplacement(Analysis):
+class NonAffineDisplacement(Observable):
     """``ds_i`` at every steady-state frame, in D, particle mean removed.
 
     Parameters: ``source`` ('auto', 'stored', 'frames'), ``steady`` (None: detect, a strain or a
     :class:`SteadyState`). Results: ``displacement`` [F,N,2] (D, zero at the first frame for the
-    'frames' source), ``strain`` [F], ``frames``, ``source`` (the one used), ``mean_diameter``.
+    'frames' source), ``strain`` [F], ``frames``, ``source_used``, ``mean_diameter``,
+    ``steady_state``, ``reason``. In summary.json: ``analysis.nonaffine_source``, and the
+    report's pictures ``curves.snapshot`` / ``curves.particle_path``
+    (:mod:`harness.observables.figure_data`) and ``analysis.nonaffine_reconstruction``
+    (:func:`reconstruction_error`) when ``summary_part`` is given the trajectory.
     """
 
     def __init__(self, source: str = "auto", steady: Any = None):
@@ -71,6 +75,14 @@ class NonAffineDisplacement(Analysis):
             raise ValueError("source must be 'auto', 'stored' or 'frames'")
         self.source = source
         self.steady = steady
+
+    @classmethod
+    def from_settings(cls, settings: Any = None, steady: Any = None) -> "NonAffineDisplacement":
+        """The source the summary uses ('auto'); ``settings`` (steady_state_strain) when no
+        ``steady`` is given."""
+        if steady is None:
+            steady = settings_or_default(settings).steady_state_strain
+        return cls("auto", steady)
 
     def compute(self, traj: Trajectory) -> "NonAffineDisplacement":
         st = resolve_steady(self.steady, traj)
@@ -122,9 +134,49 @@ class NonAffineDisplacement(Analysis):
     def steady_state(self):
         return self._steady
 
-    def plot(self, ax: Any = None, particles: int = 5) -> Any:
+    @result
+    def reason(self) -> Optional[str]:
+        return self._steady.reason
+
+    def to_dict(self) -> dict:
+        """The ``analysis.nonaffine_source`` entry of summary.json, by name."""
+        return {"nonaffine_source": self._used}
+
+    def figure_curves(self, traj: Trajectory, window_frames: Optional[int] = None) -> dict:
+        """The ``snapshot`` (over ``window_frames`` frames) and ``particle_path`` curves."""
+        from harness.observables import figure_data
+
+        return {"snapshot": figure_data.snapshot(traj, self, window_frames=window_frames),
+                "particle_path": figure_data.particle_path(traj, self)}
+
+    def reconstruction(self, traj: Trajectory) -> Optional[dict]:
+        """``analysis.nonaffine_reconstruction``: the frame reconstruction against the stored
+        per-step sum over the steady frames (None without the stored field or 2 frames)."""
+        if not (traj.has("nonaffine_displacement") and self._steady.n_frames >= 2):
+            return None
+        rec = reconstruction_error(traj, self._steady.frames)
+        rec.pop("rms_error_per_interval", None)
+        return rec
+
+    def summary_part(self, traj: Optional[Trajectory] = None,
+                     window_frames: Optional[int] = None) -> SummaryPart:
+        """``to_dict`` in ``analysis``; with ``traj`` also :meth:`figure_curves` and
+        :meth:`reconstruction`."""
+        part = SummaryPart(analysis=self.to_dict())
+        if traj is not None:
+            part.curves.update(self.figure_curves(traj, window_frames))
+            rec = self.reconstruction(traj)
+            if rec is not None:
+                part.analysis["nonaffine_reconstruction"] = rec
+        return part
+
+    def _nothing_to_plot(self) -> Optional[str]:
+        if self._steady.reason:
+            return self._steady.reason
+        return None if self._ds.shape[0] else "no steady-state frames"
+
+    def _plot(self, ax: Any, particles: int = 5) -> Any:
         """Trajectories of a few particles in the non-affine frame (paper Fig. 5)."""
-        ax = self._axes(ax)
         for i in range(min(particles, self._ds.shape[1])):
             ax.plot(self._ds[:, i, 0], self._ds[:, i, 1], lw=0.7)
         ax.set_xlabel(r"$\delta s_x / D$")

@@ -94,143 +94,21 @@ from typing import Any, Optional, Sequence
 
 import numpy as np
 
-from harness.observables._base import Analysis, result
+from harness.observables._base import Observable, SummaryPart, result, settings_or_default
+from harness.observables._fourier import (MIN_FIT_BINS, Deconvolution,  # noqa: F401
+                                          across_weights, binned_loglog_slope, fourier_window,
+                                          frame_power, structure_factor)
 from harness.observables.frames import mean_diameter, resolve_steady
 from harness.stats import (Estimate, auto_jackknife, block_edges, estimate_from_choice,
                            estimate_from_jackknife, jackknife)
 from harness.trajectory import Trajectory
 
-MIN_FIT_BINS = 3
+SUMMARY_TAUS = (1e-3, 1e-1)  # tracer windows of the summary's spectra [strain] (paper Fig. 4: any tau)
+DEFINITION = ("one-step fluctuating velocities, 1D sections along the flow, x and y spectra "
+              "averaged, fit [D/L, k_max] with the lowest mode (the paper's Fig. 4); direct "
+              "Fourier sum over the discs, sampling leakage removed")
 STRUCTURE_FRAMES = 4        # frames whose disc positions give the mean structure factor
 NAMES = ("along_x", "along_y", "along", "across_x", "across_y", "across")
-
-
-def fourier_window(s: np.ndarray, u: np.ndarray, mx: int, jy: int, tilt: float) -> np.ndarray:
-    """``c[n0, j, C] = (1/N) sum_i u_iC exp(-2 pi i (n0 s0 + (r(n0) + j) s1))``.
-
-    ``s`` [N,2] fractional coordinates (any integer offsets), ``u`` [N,C] (mean already
-    removed), ``n0 = 0..mx``, ``j = -jy..jy``, ``r(n0) = round(n0 tilt)`` (``tilt = b/l0``).
-    Returns complex [mx+1, 2 jy+1, C].
-    """
-    n0 = np.arange(mx + 1)
-    r = np.round(n0 * tilt).astype(np.int64)
-    n, nc, ma = s.shape[0], u.shape[1], mx + 1
-    # powers of exp(-2 pi i s) by cumulative products (cheaper than cos/sin of every phase)
-    kk = int(max(jy, np.max(np.abs(r)) if r.size else 0))
-    z0 = np.exp(-2j * np.pi * s[:, 0])
-    z1 = np.exp(-2j * np.pi * s[:, 1])
-    p0 = np.cumprod(np.concatenate([np.ones((n, 1)), np.repeat(z0[:, None], mx, 1)], axis=1), axis=1)
-    up = np.cumprod(np.concatenate([np.ones((n, 1)), np.repeat(z1[:, None], kk, 1)], axis=1), axis=1)
-    p1 = np.concatenate([np.conj(up[:, :0:-1]), up], axis=1)          # z1^k, k = -kk..kk
-    a = (p0 * p1[:, kk + r]).T                                          # [mx+1, N]
-    bj = p1[:, kk - jy:kk + jy + 1]                                     # [N, 2jy+1]
-    # one real product for every component (complex BLAS products of this size are slow when
-    # threads are oversubscribed), in float32 (the sums are of N terms of size 1/N: ~1e-6
-    # relative error, far below the statistical one): rows [re; im] x component, cols [re, im]
-    ar = np.concatenate([a.real, a.imag]).astype(np.float32)
-    left = np.concatenate([ar * (u[:, k] / n).astype(np.float32) for k in range(nc)])
-    right = np.concatenate([bj.real, bj.imag], axis=1).astype(np.float32)
-    prod = (left @ right).astype(np.float64).reshape(nc, 2, ma, 2, -1)
-    # (ar + i ai)(br + i bi) = (ar br - ai bi) + i (ar bi + ai br)
-    re = prod[:, 0, :, 0] - prod[:, 1, :, 1]
-    im = prod[:, 0, :, 1] + prod[:, 1, :, 0]
-    return np.moveaxis(re + 1j * im, 0, -1)
-
-
-def _frame_power(s: np.ndarray, u: np.ndarray, tilt: float, mx: int, jy: int) -> tuple:
-    """|c|^2 on the window ``n0 = 0..mx``, ``j = -jy..jy`` ([mx+1, 2jy+1, 2]) and the variance
-    [2] of one frame's disc velocities ``u`` [N,2] (mean removed)."""
-    u = u - u.mean(axis=0)
-    p = np.abs(fourier_window(s, u, mx, jy, tilt)) ** 2
-    return p, np.mean(u * u, axis=0)
-
-
-def structure_factor(s: np.ndarray, tilt: float, mx: int, jy: int) -> np.ndarray:
-    """``S(n0, j) = |(1/N) sum_i exp(-2 pi i (n0 s0 + (r + j) s1))|^2`` for ``n0 = 0..mx``,
-    ``j = -jy..jy`` (``r = round(n0 tilt)``: ``j ~ k_y c``): [mx+1, 2jy+1]."""
-    return np.abs(fourier_window(s, np.ones((s.shape[0], 1)), mx, jy, tilt)[:, :, 0]) ** 2
-
-
-def _across_weights(tilt: float, mx: int, jy: int, nbins: int) -> np.ndarray:
-    """Linear share of mode (n0, j) in the |k_y| bins 0..nbins-1 (bin m at m/c) of one frame,
-    rows n0 > 0 counted twice (the modes -n0): [nbins, mx+1, 2jy+1]."""
-    n0 = np.arange(mx + 1)
-    j = np.arange(-jy, jy + 1)
-    phi = n0 * tilt - np.round(n0 * tilt)
-    q = np.abs(j[None, :] - phi[:, None])                 # |k_y| c of the mode
-    lo = np.floor(q).astype(np.int64)
-    f = q - lo
-    rw = np.where(n0 > 0, 2.0, 1.0)[:, None]
-    w = np.zeros((nbins, mx + 1, 2 * jy + 1))
-    ia, ib = np.meshgrid(n0, np.arange(2 * jy + 1), indexing="ij")
-    for shift, frac in ((0, 1.0 - f), (1, f)):
-        bb = lo + shift
-        ok = bb < nbins
-        np.add.at(w, (bb[ok], ia[ok], ib[ok]), (rw * frac)[ok])
-    return w
-
-
-class _Deconvolution:
-    """Removes the sampling floor: ``<|c(G)|^2> = sum_q P(q) S(G - q) + (V - sum_R P) / N``.
-
-    Unknowns ``P`` on the half window ``H`` (``n0 > 0``, or ``n0 = 0`` and ``j > 0``; the field
-    is real so ``P(-G) = P(G)``), ``S`` the frame-mean structure factor on the doubled window,
-    ``V`` the disc-velocity variance, ``N`` the number of discs. ``solve`` returns ``P`` on the
-    whole ``[mx+1, 2jy+1]`` array (zero outside ``H``)."""
-
-    def __init__(self, s_mean: np.ndarray, mx: int, jy: int, n: int):
-        n0 = np.arange(mx + 1)
-        j = np.arange(-jy, jy + 1)
-        ga, gj = np.meshgrid(n0, j, indexing="ij")
-        half = (ga > 0) | (gj > 0)
-        self.shape = (mx + 1, 2 * jy + 1)
-        self.half = half
-        a, b = ga[half], gj[half]
-        JY = (s_mean.shape[1] - 1) // 2
-
-        def kern(dn: np.ndarray, dj: np.ndarray) -> np.ndarray:
-            neg = dn < 0
-            dn, dj = np.where(neg, -dn, dn), np.where(neg, -dj, dj)
-            out = s_mean[dn, np.clip(dj + JY, 0, 2 * JY)]
-            return np.where((dn == 0) & (dj == 0), 1.0, out)
-
-        A = kern(a[:, None] - a[None, :], b[:, None] - b[None, :]) \
-            + kern(a[:, None] + a[None, :], b[:, None] + b[None, :]) - 2.0 / n
-        from scipy.linalg import lu_factor
-
-        self.lu = lu_factor(A)
-        self.n = n
-
-    def solve(self, pbar: np.ndarray, var: float) -> np.ndarray:
-        from scipy.linalg import lu_solve
-
-        x = lu_solve(self.lu, pbar[self.half] - var / self.n)
-        out = np.zeros(self.shape)
-        # the smooth part plus the flat floor of what it does not explain (uncorrelated disc
-        # velocities, power beyond the window): the measured power less the leakage only
-        out[self.half] = x + (var - 2.0 * x.sum()) / self.n
-        return out
-
-
-def binned_loglog_slope(k: np.ndarray, e: np.ndarray, k_min: float, k_max: float,
-                        bins_per_decade: float) -> tuple[float, int]:
-    """-slope of log E on log k over ``[k_min, k_max]``, logs averaged in log-k bins.
-
-    Returns (beta, number of bins); NaN with fewer than MIN_FIT_BINS bins or any E <= 0 there
-    (a floor-corrected spectrum that is not positive has no exponent).
-    """
-    sel = (k >= k_min * (1 - 1e-9)) & (k <= k_max * (1 + 1e-9))
-    if np.count_nonzero(sel) < MIN_FIT_BINS or np.any(~(e[sel] > 0)):
-        return float("nan"), int(np.count_nonzero(sel & (e > 0)))
-    lk, le = np.log10(k[sel]), np.log10(e[sel])
-    b = np.floor((lk - lk[0]) * bins_per_decade + 1e-9).astype(np.int64)
-    _, inv, cnt = np.unique(b, return_inverse=True, return_counts=True)
-    mk = np.bincount(inv, lk) / cnt
-    me = np.bincount(inv, le) / cnt
-    if mk.size < MIN_FIT_BINS:
-        return float("nan"), int(mk.size)
-    x = mk - mk.mean()
-    return float(-np.dot(x, me - me.mean()) / np.dot(x, x)), int(mk.size)
 
 
 class _FieldSet:
@@ -253,10 +131,10 @@ class _FieldSet:
         l0 = float(cell[0, 0])
         tilt = float(cell[0, 1]) / l0
         jy = my + 2
-        p, v = _frame_power(s, u, tilt, mx, jy)
+        p, v = frame_power(s, u, tilt, mx, jy)
         self.power.append(p)
         self.var.append(v)
-        w = _across_weights(tilt, mx, jy, my + 1)
+        w = across_weights(tilt, mx, jy, my + 1)
         self.wsum = w if self.wsum is None else self.wsum + w
         sh = self.shared
         if structure or not sh.get("count"):     # at least one frame, whatever was asked
@@ -284,8 +162,8 @@ class _FieldSet:
         sh = self.shared
         if "deconv" not in sh:
             mx, jy = self.power[0].shape[0] - 1, (self.power[0].shape[1] - 1) // 2
-            sh["deconv"] = _Deconvolution(sh["sum"] / sh["count"], mx, jy, sh["n"])
-        dec: _Deconvolution = sh["deconv"]
+            sh["deconv"] = Deconvolution(sh["sum"] / sh["count"], mx, jy, sh["n"])
+        dec: Deconvolution = sh["deconv"]
         l0, c = float(np.mean(self.l0)), float(np.mean(self.c))
         ma1, nj = self.power[0].shape[0], self.power[0].shape[1]
         jy = (nj - 1) // 2
@@ -372,7 +250,7 @@ def _thin(idx: np.ndarray, n: int) -> np.ndarray:
     return idx[np.unique(np.round(np.linspace(0, idx.size - 1, n)).astype(np.int64))]
 
 
-class VelocitySpectrum(Analysis):
+class VelocitySpectrum(Observable):
     """``E(k)`` along and across the flow and the exponent ``beta`` (see the module docstring).
 
     Parameters: ``k_min`` (None: D/l), ``k_max`` (1/D), ``taus`` (tracer windows [strain] also
@@ -383,7 +261,8 @@ class VelocitySpectrum(Analysis):
     ((gdot D)^2 D, one-step field, floor-corrected), ``beta`` (headline Estimate), ``betas``
     (one-step, with the lowest mode, by name), ``variants`` ({field: {'with_lowest_mode' |
     'without_lowest_mode': {name: Estimate}}}, fields 'step' and 'tau=...'), ``spectra``
-    ({field: {'k_along', 'k_across', 'E': {...}}}), ``field_reasons``, ``n_frames``.
+    ({field: {'k_along', 'k_across', 'E': {...}}}), ``field_reasons``, ``n_frames``, ``reason``.
+    In summary.json: ``spectral_exponent`` (``to_dict``), ``curves.spectrum`` (``curve``).
     """
 
     def __init__(self, k_min: Optional[float] = None, k_max: float = 0.5,
@@ -398,6 +277,15 @@ class VelocitySpectrum(Analysis):
         self.bins_per_decade = float(bins_per_decade)
         self.source, self.steady, self.nonaffine = source, steady, nonaffine
         self.errors = errors        # 'auto': from the correlation time; 'fixed': n_blocks blocks
+
+    @classmethod
+    def from_settings(cls, settings: Any = None, steady: Any = None,
+                      nonaffine: Any = None) -> "VelocitySpectrum":
+        """The fit range of the settings (``spectrum_k_min``, ``spectrum_k_max``) and the
+        tracer windows ``SUMMARY_TAUS``."""
+        a = settings_or_default(settings)
+        return cls(k_min=a.spectrum_k_min, k_max=a.spectrum_k_max, taus=SUMMARY_TAUS,
+                   n_blocks=a.n_blocks, steady=steady, nonaffine=nonaffine)
 
     @staticmethod
     def label(tau: Optional[float]) -> str:
@@ -547,8 +435,48 @@ class VelocitySpectrum(Analysis):
     def reason(self) -> Optional[str]:
         return self._reason
 
-    def plot(self, ax: Any = None) -> Any:
-        ax = self._axes(ax)
+    def to_dict(self) -> dict:
+        """The ``spectral_exponent`` entry of summary.json: the headline beta, its components,
+        and every field (one step, tracer windows) with and without the lowest mode."""
+        d = self.beta.to_dict()
+        d.setdefault("k_min", self.beta.extra.get("k_min"))
+        d.setdefault("k_max", self.k_max)
+        d["components"] = {k: v.brief() for k, v in self.betas.items()}
+        d["definition"] = DEFINITION
+        d["window_modes"] = list(self.window_modes)
+        d["n_frames"] = self.n_frames
+        variants: dict = {}
+        for lab, per in self.variants.items():
+            variants[lab] = {var: {k: v.brief() for k, v in e.items()} for var, e in per.items()}
+        for lab, why in self.field_reasons.items():
+            variants.setdefault(lab, {})["reason"] = why
+        d["variants"] = variants
+        wl = self.variants.get("step", {}).get("without_lowest_mode", {})
+        if "along" in wl:
+            d["without_lowest_mode"] = wl["along"].brief()
+        return d
+
+    def curve(self) -> dict:
+        """The ``spectrum`` curve of summary.json: E(k) of the one-step field and the others."""
+        d = {"k_along": self._k0, "k_across": self._k1, **self.E,
+             "unit_k": "1/D", "unit_E": "(gdot D)^2 D",
+             "fields": {lab: {"k_along": f["k_along"], "k_across": f["k_across"],
+                              "along": f["E"].get("along"), "across": f["E"].get("across"),
+                              "tau": f["tau"], "n_frames": f["n_frames"]}
+                        for lab, f in self.spectra.items() if lab != "step"}}
+        if self._reason:
+            d["reason"] = self._reason
+        return d
+
+    def summary_part(self) -> SummaryPart:
+        return SummaryPart(observables={"spectral_exponent": self.to_dict()},
+                           curves={"spectrum": self.curve()},
+                           analysis={"spectrum_source": self._used})
+
+    def _nothing_to_plot(self) -> Optional[str]:
+        return self._reason or (None if self._k0.size else "no spectrum")
+
+    def _plot(self, ax: Any) -> Any:
         E = self.E
         for key, k, ls in (("along_x", self._k0, "-"), ("along_y", self._k0, "-"),
                            ("across_x", self._k1, "--"), ("across_y", self._k1, "--")):

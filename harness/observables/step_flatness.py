@@ -23,22 +23,23 @@ from typing import Any, Optional
 
 import numpy as np
 
-from harness.observables._base import Analysis, result
-from harness.observables.frames import SteadyState
+from harness.observables._base import Observable, result, settings_or_default
+from harness.observables.frames import resolve_steady
 from harness.observables._moments import flatness_from_sums
 from harness.stats import (FINE_BLOCKS, Estimate, auto_jackknife, block_edges,
                            estimate_from_choice, estimate_from_jackknife, jackknife, merge_blocks)
 from harness.trajectory import Trajectory
 
 
-class StepFlatness(Analysis):
+class StepFlatness(Observable):
     """Flatness of the one-step fluctuating velocities in steady shear.
 
     Parameters: ``n_blocks``, ``steady`` (a :class:`SteadyState`, computed or not; None: detect),
     ``errors`` ('auto': from the measured correlation time; 'fixed': ``n_blocks`` blocks).
     Results: ``tau`` (strain per step), ``flatness`` (Estimate of the x/y mean), ``flatness_x``,
     ``flatness_y``, ``source`` ('stored' or 'frames'), ``n_frames``, ``block_sums``,
-    ``frame_sums``.
+    ``frame_sums``, ``reason``. In summary.json through :class:`TracerVelocities` (the first
+    window of its curve, ``flatness_step``); ``to_dict`` gives this window alone.
     """
 
     def __init__(self, n_blocks: int = 8, steady: Any = None, errors: str = "auto"):
@@ -46,10 +47,13 @@ class StepFlatness(Analysis):
         self.steady = steady
         self.errors = errors        # 'auto': from the correlation time; 'fixed': n_blocks blocks
 
+    @classmethod
+    def from_settings(cls, settings: Any = None, steady: Any = None) -> "StepFlatness":
+        a = settings_or_default(settings)
+        return cls(a.n_blocks, a.steady_state_strain if steady is None else steady)
+
     def compute(self, traj: Trajectory) -> "StepFlatness":
-        st = self.steady if isinstance(self.steady, SteadyState) else SteadyState()
-        if not st.computed:
-            st.compute(traj)
+        st = resolve_steady(self.steady, traj)
         self.steady = st
         frames = st.frames
         self._source = "stored" if traj.has("fluctuating_velocity") else "frames"
@@ -134,3 +138,26 @@ class StepFlatness(Analysis):
     @result
     def n_frames(self) -> int:
         return self._n
+
+    @result
+    def reason(self) -> Optional[str]:
+        return self._est.reason if self._est.value is None else None
+
+    def to_dict(self) -> dict:
+        """F of the one-step window (x/y mean), with F of x and of y beside."""
+        d = self._est.to_dict()
+        d["x"] = self._ex.brief()
+        d["y"] = self._ey.brief()
+        return d
+
+    def _nothing_to_plot(self) -> Optional[str]:
+        return self.reason
+
+    def _plot(self, ax: Any) -> Any:
+        for c, (name, e) in enumerate((("x", self._ex), ("y", self._ey), ("mean", self._est))):
+            if e.ok:
+                ax.errorbar([c], [e.value], yerr=[e.stderr or 0.0], marker="o", ls="none")
+        ax.set_xticks([0, 1, 2], ["$F_x$", "$F_y$", "mean"])
+        ax.axhline(0.0, color="k", lw=0.5)
+        ax.set_ylabel(f"flatness, one step (tau = {self._tau:.3g} strain)")
+        return ax

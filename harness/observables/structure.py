@@ -12,11 +12,11 @@ Each scalar is a block mean over strain (:func:`harness.stats.block_mean`).
 """
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Optional
 
 import numpy as np
 
-from harness.observables._base import Analysis, result
+from harness.observables._base import Observable, SummaryPart, result, settings_or_default
 from harness.observables.frames import (resolve_steady, solid_fraction_series,
                                         stress_ratio_series)
 from harness.stats import Estimate, block_mean, block_mean_auto
@@ -45,15 +45,18 @@ def _mean(x: np.ndarray, strain: np.ndarray, errors: str, n_blocks: int) -> Esti
     return block_mean_auto(x, strain=strain)
 
 
-class PackingStructure(Analysis):
+class PackingStructure(Observable):
     """Solid fraction, coordination ``Z``, non-rattler coordination ``Z_m``, contact histogram.
 
     Parameters: ``n_blocks`` (blocks over strain for the errors), ``steady`` (None: detect, a
     strain, or a :class:`SteadyState`), ``min_contacts`` (rattler threshold, 2).
     Results (:class:`harness.stats.Estimate`): ``solid_fraction``, ``coordination``,
     ``coordination_nonrattler``, ``rattler_fraction``; arrays ``contact_histogram``
-    (n, fraction), ``phi_series``, ``z_series``, ``zm_series``, ``contact_strain``.
+    (n, fraction), ``phi_series``, ``z_series``, ``zm_series``, ``contact_strain``, ``reason``.
     """
+
+    #: summary.json ``observables`` entries (to_dict) and the results they come from
+    SUMMARY = ("solid_fraction", "coordination", "coordination_nonrattler", "rattler_fraction")
 
     def __init__(self, n_blocks: int = 8, steady: Any = None, min_contacts: int = 2,
                  errors: str = "auto"):
@@ -61,6 +64,10 @@ class PackingStructure(Analysis):
         self.steady = steady
         self.min_contacts = int(min_contacts)
         self.errors = errors        # 'auto': from the correlation time; 'fixed': n_blocks blocks
+
+    @classmethod
+    def from_settings(cls, settings: Any = None, steady: Any = None) -> "PackingStructure":
+        return cls(settings_or_default(settings).n_blocks, steady)
 
     def compute(self, traj: Trajectory) -> "PackingStructure":
         st = resolve_steady(self.steady, traj)
@@ -137,8 +144,26 @@ class PackingStructure(Analysis):
     def contact_strain(self) -> np.ndarray:
         return self._cstrain
 
-    def plot(self, ax: Any = None) -> Any:
-        ax = self._axes(ax)
+    @result
+    def reason(self) -> Optional[str]:
+        return self._steady.reason
+
+    def to_dict(self) -> dict:
+        """The ``solid_fraction``, ``coordination``, ``coordination_nonrattler`` and
+        ``rattler_fraction`` entries of summary.json."""
+        return {name: getattr(self, name).to_dict() for name in self.SUMMARY}
+
+    def summary_part(self) -> SummaryPart:
+        n, p = self.contact_histogram
+        return SummaryPart(observables=self.to_dict(),
+                           curves={"contact_number_histogram": {"n": n, "fraction": p}})
+
+    def _nothing_to_plot(self) -> Optional[str]:
+        if self._steady.reason:
+            return self._steady.reason
+        return None if self._hist.size else "no contact frames in the steady state"
+
+    def _plot(self, ax: Any) -> Any:
         n, p = self.contact_histogram
         ax.bar(n, p, width=0.8)
         ax.set_xlabel("contacts per particle n")
@@ -149,13 +174,17 @@ class PackingStructure(Analysis):
         return ax
 
 
-class StressRatio(Analysis):
+class StressRatio(Observable):
     """Macroscopic friction coefficient ``mu = sigma_xy/(-sigma_yy)`` (block mean over strain)."""
 
     def __init__(self, n_blocks: int = 8, steady: Any = None, errors: str = "auto"):
         self.n_blocks = int(n_blocks)
         self.steady = steady
         self.errors = errors
+
+    @classmethod
+    def from_settings(cls, settings: Any = None, steady: Any = None) -> "StressRatio":
+        return cls(settings_or_default(settings).n_blocks, steady)
 
     def compute(self, traj: Trajectory) -> "StressRatio":
         st = resolve_steady(self.steady, traj)
@@ -176,8 +205,21 @@ class StressRatio(Analysis):
     def series(self) -> tuple[np.ndarray, np.ndarray]:
         return self._strain, self._mu
 
-    def plot(self, ax: Any = None) -> Any:
-        ax = self._axes(ax)
+    @result
+    def reason(self) -> Optional[str]:
+        return self._steady.reason
+
+    def to_dict(self) -> dict:
+        """The ``friction_coefficient`` entry of summary.json."""
+        return self.friction_coefficient.to_dict()
+
+    def summary_part(self) -> SummaryPart:
+        return SummaryPart(observables={"friction_coefficient": self.to_dict()})
+
+    def _nothing_to_plot(self) -> Optional[str]:
+        return self._steady.reason or self.friction_coefficient.reason
+
+    def _plot(self, ax: Any) -> Any:
         ax.plot(self._strain, self._mu, lw=0.8)
         ax.set_xlabel("shear strain")
         ax.set_ylabel(r"$\sigma_{xy}/(-\sigma_{yy})$")

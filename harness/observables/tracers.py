@@ -30,14 +30,16 @@ from typing import Any, Optional, Sequence
 
 import numpy as np
 
-from harness.observables._base import Analysis, result
+from harness.observables._base import (NotComputedError, Observable, SummaryPart, draw_note,
+                                       result, settings_or_default)
 from harness.observables._moments import choose_lags, displacement_moments, flatness_from_sums
 from harness.observables.bursts import BurstWindows
 from harness.observables.frames import mean_diameter
 from harness.observables.step_flatness import StepFlatness
 from harness.observables.nonaffine import resolve_nonaffine
-from harness.stats import (FINE_BLOCKS, Estimate, auto_jackknife, estimate_from_choice,
-                           estimate_from_jackknife, fine_unit_strain, jackknife, merge_blocks)
+from harness.stats import (AUTO_BLOCKS, FINE_BLOCKS, Estimate, auto_jackknife,
+                           estimate_from_choice, estimate_from_jackknife, fine_unit_strain,
+                           finite_or_none, jackknife, merge_blocks)
 from harness.trajectory import Trajectory
 
 
@@ -64,7 +66,7 @@ def usable_bursts(traj: Trajectory, st: Any) -> int:
     return int(np.count_nonzero((ostep >= lo) & (ostep + int(lags[-1]) <= hi)))
 
 
-class TracerVelocities(Analysis):
+class TracerVelocities(Observable):
     """Pdfs and flatness of tracer velocities from one time step to ``tau_max``.
 
     Parameters: ``tau_min`` (smallest frame window; None: one frame interval), ``tau_max``,
@@ -77,8 +79,12 @@ class TracerVelocities(Analysis):
     ('bursts', 'step' or 'frames'), ``flatness`` {'x','y','mean'} [T], ``flatness_stderr``
     (same keys), ``v_rms`` [T,2] (gdot D), ``pdf_centers`` [B], ``pdf`` [T,B,2] (density of
     v/v_rms; NaN for the 'step' window), ``n_origins`` [T], ``block_strain`` [T],
-    ``block_sums`` [T, nb, 5], ``n_independent_blocks`` [T], ``tau_int_strain`` [T];
-    ``flatness_at(tau)``, ``index_of(tau)``.
+    ``block_sums`` [T, nb, 5], ``n_independent_blocks`` [T], ``tau_int_strain`` [T], ``notes``,
+    ``reason``; ``flatness_at(tau)``, ``index_of(tau)``, ``window_frames(tau)``.
+    In summary.json (``to_dict``): ``flatness`` (the curve), ``flatness_short``,
+    ``flatness_long`` and ``flatness_step`` at the windows of ``settings``
+    (:class:`harness.case.Analysis`: ``flatness_short_tau``, ``flatness_long_tau``; the curves
+    ``pdf.short`` / ``pdf.long`` at ``pdf_taus``); None: the schema's defaults.
     """
 
     #: a requested window below one frame is matched to the nearest short window within this
@@ -96,6 +102,19 @@ class TracerVelocities(Analysis):
         self.errors = errors        # 'auto': from the correlation time; 'fixed': n_blocks blocks
         self.pdf_range, self.pdf_bins = float(pdf_range), int(pdf_bins)
         self.steady, self.nonaffine, self.bursts, self.short = steady, nonaffine, bursts, bool(short)
+        self.settings: Any = None       # the case's analysis settings the summary entries use
+
+    @classmethod
+    def from_settings(cls, settings: Any = None, steady: Any = None, nonaffine: Any = None,
+                      bursts: Any = None) -> "TracerVelocities":
+        """The windows of the settings (``tau_min``..``tau_max``, ``n_tau``) and those of the
+        checks and pdfs (``flatness_short_tau``, ``flatness_long_tau``, ``pdf_taus``)."""
+        a = settings_or_default(settings)
+        obj = cls(a.tau_min, a.tau_max, a.n_tau,
+                  extra_taus=(a.flatness_short_tau, a.flatness_long_tau, *a.pdf_taus),
+                  n_blocks=a.n_blocks, steady=steady, nonaffine=nonaffine, bursts=bursts)
+        obj.settings = a
+        return obj
 
     def compute(self, traj: Trajectory) -> "TracerVelocities":
         na = resolve_nonaffine(self.nonaffine, traj, self.steady)
@@ -315,7 +334,8 @@ class TracerVelocities(Analysis):
     def flatness_at(self, tau: Optional[float]) -> Estimate:
         """F of v_y at the window ``tau`` (None: one step), with F of v_x and the x/y mean beside."""
         if not self._computed:
-            raise RuntimeError("call compute() first")
+            raise NotComputedError("TracerVelocities.flatness_at is not available: call "
+                                   "TracerVelocities(...).compute(traj) first")
         if self._reason:
             return Estimate.missing(f"not computed: {self._reason}", tau=tau)
         i = self.index_of(tau)
@@ -329,9 +349,11 @@ class TracerVelocities(Analysis):
             return Estimate.missing(f"not computed: window tau = {tau} strain is not available "
                                     f"({why})", tau=tau)
         extra = {"tau": float(self._tau[i]), "component": "y", "source": str(self._source[i]),
-                 "x": _f(self._F[i, 0]), "y": _f(self._F[i, 1]),
-                 "x_stderr": _f(self._se[i, 0]), "y_stderr": _f(self._se[i, 1]),
-                 "mean": _f(self._F[i, 2]), "mean_stderr": _f(self._se[i, 2])}
+                 "x": finite_or_none(self._F[i, 0]), "y": finite_or_none(self._F[i, 1]),
+                 "x_stderr": finite_or_none(self._se[i, 0]),
+                 "y_stderr": finite_or_none(self._se[i, 1]),
+                 "mean": finite_or_none(self._F[i, 2]),
+                 "mean_stderr": finite_or_none(self._se[i, 2])}
         if tau is not None:
             extra["tau_requested"] = float(tau)
         if self._choice[i] is not None:
@@ -341,8 +363,62 @@ class TracerVelocities(Analysis):
                                        n_samples=int(self._sums[i, :, 4].sum()),
                                        block_strain=float(self._block_strain[i]), extra=extra)
 
-    def plot(self, ax: Any = None) -> Any:
-        ax = self._axes(ax)
+    def window_frames(self, tau: Optional[float]) -> int:
+        """Frames spanned by the window of ``tau`` (at least 1; 1 when it is not measured)."""
+        i = self.index_of(tau)
+        return max(1, int(round(self._lags[i]))) if i is not None else 1
+
+    def flatness_curve(self) -> dict:
+        """The ``flatness`` entry of summary.json: F(tau) of x, y and their mean."""
+        fl, fse = self.flatness, self.flatness_stderr
+        d = {"tau": self._tau, "x": fl["x"], "y": fl["y"], "x_stderr": fse["x"],
+             "y_stderr": fse["y"], "mean": fl["mean"], "mean_stderr": fse["mean"],
+             "source": [str(x) for x in self._source], "n_origins": self._n_orig,
+             "block_strain": self._block_strain, "error_method": AUTO_BLOCKS,
+             "n_blocks": self._nblk, "tau_int_strain": self.tau_int_strain}
+        if self._reason:
+            d["reason"] = self._reason
+        return d
+
+    def to_dict(self) -> dict:
+        """The ``flatness``, ``flatness_short``, ``flatness_long`` and ``flatness_step`` entries
+        of summary.json (the windows of ``settings``)."""
+        a = settings_or_default(self.settings)
+        step = self.flatness_at(None).to_dict()
+        step["window"] = "one time step"
+        out = {"flatness": self.flatness_curve(),
+               "flatness_short": self.flatness_at(a.flatness_short_tau).to_dict(),
+               "flatness_long": self.flatness_at(a.flatness_long_tau).to_dict(),
+               "flatness_step": step}
+        if a.flatness_short_tau is None:
+            # the paper's finest resolution is one time step (tau = 1e-7): so is ours by default
+            out["flatness_short"] = dict(step)
+        for key in ("flatness_short", "flatness_long"):
+            out[key].setdefault("tau", None)
+        return out
+
+    def pdf_at(self, tau: Optional[float]) -> dict:
+        """A ``pdf`` curve of summary.json: the pdfs of ``v/v_rms`` at the window ``tau``."""
+        i = self.index_of(tau)
+        if i is None or not np.all(np.isfinite(self._pdf[i])):
+            why = (self.flatness_at(tau).reason if i is None else
+                   "not computed: no histogram of the one-step window without bursts")
+            return {"reason": why, "tau": tau}
+        return {"tau": float(self._tau[i]), "v_over_rms": self.pdf_centers,
+                "x": self._pdf[i, :, 0], "y": self._pdf[i, :, 1], "v_rms": self._vrms[i],
+                "flatness_y": float(self._F[i, 1]), "flatness_y_stderr": float(self._se[i, 1])}
+
+    def summary_part(self) -> SummaryPart:
+        a = settings_or_default(self.settings)
+        return SummaryPart(observables=self.to_dict(),
+                           curves={"pdf": {"short": self.pdf_at(a.pdf_taus[0]),
+                                           "long": self.pdf_at(a.pdf_taus[1])}},
+                           notes=[f"tracer velocities: {n}" for n in self._notes])
+
+    def _nothing_to_plot(self) -> Optional[str]:
+        return self._reason or (None if self._tau.size else "no window measured")
+
+    def _plot(self, ax: Any) -> Any:
         for c, name in enumerate("xy"):
             ax.errorbar(self._tau, self._F[:, c], yerr=self._se[:, c], marker="o", ms=3,
                         lw=0.8, label=f"$F_{name}$")
@@ -354,8 +430,12 @@ class TracerVelocities(Analysis):
         return ax
 
     def plot_pdf(self, ax: Any = None, taus: Sequence[Optional[float]] = (None,), component: int = 1) -> Any:
-        """pdf of ``v/v_rms`` at the given windows (paper Fig. 2), log scale."""
+        """pdf of ``v/v_rms`` at the given windows (paper Fig. 2), log scale; a note when
+        there is nothing to draw."""
         ax = self._axes(ax)
+        why = self.missing_reason()
+        if why is not None:
+            return draw_note(ax, why)
         for t in taus:
             i = self.index_of(t)
             if i is None or not np.all(np.isfinite(self._pdf[i])):
@@ -369,7 +449,3 @@ class TracerVelocities(Analysis):
         ax.set_ylabel("pdf")
         ax.legend(fontsize="small")
         return ax
-
-
-def _f(x: float) -> Optional[float]:
-    return float(x) if np.isfinite(x) else None
