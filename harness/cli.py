@@ -128,8 +128,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
 def _cmd_report(args: argparse.Namespace) -> int:
     from harness.models import ResultFileError
-    from harness.report import write_reports
-    from harness.sweep import STABILITY_FILE, write_sweep_report
+    from harness.report import STABILITY_FILE, write_reports, write_sweep_report
 
     out = Path(args.dir)
     index = write_reports(out)

@@ -14,14 +14,12 @@ For every point: wall time, particle-steps, each observable with its standard er
 error against the most accurate point (given by ``reference`` or, by default, the costliest);
 then per observable the Pareto front of cost against error and the cheapest settings that keep
 the observable within each tolerance of the converged value. Written to
-``DIR/sweeps/<name>/sweep.json`` and ``report.html``.
+``DIR/sweeps/<name>/sweep.json`` and ``report.html`` (drawn by :mod:`harness.report.sweep_report`).
 """
 from __future__ import annotations
 
 import copy
 import hashlib
-import html
-import io
 import itertools
 import json
 import os
@@ -33,10 +31,13 @@ from typing import Any, Literal, Optional, Union
 import yaml
 from pydantic import BaseModel, ConfigDict, Field
 
-from harness.atomic import write_json_atomic, write_text_atomic
+from harness.atomic import write_json_atomic
 from harness.case import EngineName, ObservableName
 from harness.caseio import CaseError, Problem, parse_case, parse_yaml, validate_model
-from harness.models import SWEEP_SCHEMA, checked, load_result
+from harness.models import SWEEP_SCHEMA, checked
+# The page is drawn by the report package with the case reports' templates and stylesheet; the
+# names stay importable from here (harness report and callers of run_sweep use them).
+from harness.report.sweep_report import STABILITY_FILE, render_sweep_report, write_sweep_report
 
 Scalar = Union[float, int, str, bool]
 DEFAULT_TOLERANCES = {
@@ -240,64 +241,7 @@ def analyse(spec: SweepSpec, points: list[dict]) -> dict:
 
 
 # ------------------------------------------------------------------------------------ output
-def _figure_svg(front: list[dict], obs: str) -> str:
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(5.0, 3.4))
-    ax = fig.add_subplot()
-    xs = [r["particle_steps"] for r in front]
-    ys = [max(r["error"], 1e-16) for r in front]
-    ax.scatter(xs, ys, s=18, c=["C3" if r["pareto"] else "C0" for r in front])
-    fr = sorted((r for r in front if r["pareto"]), key=lambda r: r["particle_steps"])
-    ax.plot([r["particle_steps"] for r in fr], [max(r["error"], 1e-16) for r in fr], "C3-", lw=1,
-            label="Pareto front")
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlabel("cost (particle-steps)")
-    ax.set_ylabel(f"|{obs} - converged|")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    buf = io.StringIO()
-    fig.savefig(buf, format="svg")
-    text = buf.getvalue()
-    return text[text.index("<svg"):]
-
-
-STABILITY_FILE = "stability.json"   # DIR/stability.json: python -m harness.stability --out ...
-
-
-def _stability_section(stability: Optional[dict], source: str) -> list[str]:
-    """The stability map (harness.stability) as two tables: the extreme settings and the
-    critical dt factors beside the linear bounds."""
-    esc = html.escape
-    parts = ["<h2 id='stability'>Stability at the extremes</h2>"]
-    if not stability:
-        return parts + [f"<p>No stability map at {esc(source)}: run <code>python -m harness.stability "
-                        f"--out {esc(source)}</code>, then <code>harness report</code>.</p>"]
-    parts.append(f"<p>From {esc(source)} (reference engine). Each extreme setting either runs with "
-                 "finite observables or stops with the blow-up guard's one-line message.</p>"
-                 "<table id='stability-extremes'><tr><th>setting</th><th>outcome</th><th>steps</th>"
-                 "<th>wall s</th><th>solid fraction</th><th>message</th></tr>")
-    for r in stability.get("extremes", []):
-        ran = r.get("status") == "ran"
-        phi = (r.get("observables") or {}).get("solid_fraction")
-        parts.append(f"<tr class='{'pass' if ran else 'fail'}'><td>{esc(str(r.get('label')))}</td>"
-                     f"<td>{esc(str(r.get('status')))}</td><td>{r.get('steps', '-')}</td>"
-                     f"<td>{(r.get('wall_time_s') or 0):.1f}</td>"
-                     f"<td>{'-' if phi is None else f'{phi:.4f}'}</td>"
-                     f"<td>{esc(str(r.get('message', '')))}</td></tr>")
-    parts.append("</table><table id='stability-dt'><tr><th>friction and rotation</th><th>damping</th>"
-                 "<th>critical dt / sqrt(m_min/kn_max)</th><th>linear bound</th><th>N</th>"
-                 "<th>steps</th></tr>")
-    for r in stability.get("critical_dt", []):
-        crit = r.get("critical")
-        parts.append(f"<tr><td>{'yes' if r.get('rotation_and_friction') else 'no'}</td>"
-                     f"<td>{r.get('damping')}</td>"
-                     f"<td>{esc(r.get('reason', '-')) if crit is None else f'{crit:.3f}'}</td>"
-                     f"<td>{r.get('linear_bound', 0):.3f}</td><td>{r.get('n', '-')}</td>"
-                     f"<td>{r.get('steps', '-')}</td></tr>")
-    parts.append("</table>")
-    return parts
+sweep_report = render_sweep_report   # the page of a sweep result, as text
 
 
 def scatter_against_stderr(result: dict) -> list[dict]:
@@ -329,90 +273,6 @@ def scatter_against_stderr(result: dict) -> list[dict]:
                         "rms_stderr": rms, "ratio": sd / rms if rms > 0 else None,
                         "n_without_stderr": bare})
     return out
-
-
-def _scatter_section(result: dict) -> list[str]:
-    esc = html.escape
-    rows = scatter_against_stderr(result)
-    if not rows:
-        return []
-    parts = ["<h2 id='scatter'>Scatter across points against the claimed standard errors</h2>"
-             "<p>Meaningful when the points differ only by their seed: the ratio is about 1 when "
-             "the single-run error bars are right.</p><table id='scatter-table'><tr>"
-             "<th>observable</th><th>engine</th><th>points</th><th>mean</th><th>sd across points</th>"
-             "<th>rms claimed se</th><th>ratio</th></tr>"]
-    for r in rows:
-        ratio = "-" if r["ratio"] is None else f"{r['ratio']:.2f}"
-        n = f"{r['n']}" + (f" (+{r['n_without_stderr']} without se)" if r.get("n_without_stderr") else "")
-        parts.append(f"<tr><td>{esc(r['observable'])}</td><td>{esc(r.get('engine', ''))}</td><td>{n}</td>"
-                     f"<td>{r['mean']:.4g}</td>"
-                     f"<td>{r['sd']:.3g}</td><td>{r['rms_stderr']:.3g}</td><td>{ratio}</td></tr>")
-    parts.append("</table>")
-    return parts
-
-
-def sweep_report(result: dict, stability: Optional[dict] = None,
-                 stability_source: str = STABILITY_FILE) -> str:
-    esc = html.escape
-    parts = [f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>sweep {esc(result['name'])}</title>"
-             "<style>body{font-family:sans-serif;margin:2em;max-width:1100px}table{border-collapse:collapse}"
-             "td,th{border:1px solid #999;padding:3px 6px;font-size:13px}.pass{background:#dfd}"
-             ".fail{background:#fdd}figure{display:inline-block;margin:6px}</style></head><body>",
-             f"<h1>Sweep {esc(result['name'])}</h1><p>{esc(result.get('description', ''))}</p>",
-             f"<p>Base case: {esc(result['base'])}; {len(result['points'])} points; "
-             f"reference (most accurate) point: {esc(json.dumps(result['analysis']['reference_point']))}</p>",
-             "<h2>Cheapest settings within each tolerance of the converged value</h2><table><tr>"
-             "<th>observable</th><th>tolerance</th><th>converged</th><th>cheapest settings</th>"
-             "<th>error</th><th>cost / reference</th></tr>"]
-    for r in result["analysis"]["recommendations"]:
-        c = r["cheapest"]
-        if c is None:
-            parts.append(f"<tr class='fail'><td>{esc(r['observable'])}</td><td>{r['tolerance']:g}</td>"
-                         f"<td>{r['converged_value']:.4g}</td><td colspan='3'>none within tolerance</td></tr>")
-        else:
-            parts.append(f"<tr class='pass'><td>{esc(r['observable'])}</td><td>{r['tolerance']:g}</td>"
-                         f"<td>{r['converged_value']:.4g}</td><td>{esc(json.dumps(c['settings']))}</td>"
-                         f"<td>{c['error']:.3g}</td><td>{c['cost_relative_to_reference']:.3g}</td></tr>")
-    parts.append("</table><h2>Cost against error (Pareto fronts in red)</h2>")
-    for obs, front in result["analysis"]["fronts"].items():
-        parts.append(f"<figure id='front-{esc(obs)}'>{_figure_svg(front, obs)}<figcaption>{esc(obs)}</figcaption></figure>")
-    parts.append("<h2>Points</h2><table><tr><th>settings</th><th>engine</th><th>particle-steps</th>"
-                 "<th>wall s</th>" + "".join(f"<th>{esc(o)}</th>" for o in result["observables"]) + "</tr>")
-    for p in result["points"]:
-        if "error" in p:
-            parts.append(f"<tr class='fail'><td>{esc(json.dumps(p['settings']))}</td><td>{esc(p['engine'])}</td>"
-                         f"<td colspan='{2 + len(result['observables'])}'>{esc(p['error'])}</td></tr>")
-            continue
-        cells = []
-        for o in result["observables"]:
-            v = p["observables"].get(o, {})
-            cells.append("<td>-</td>" if v.get("value") is None else
-                         f"<td>{v['value']:.4g}" + (f" &plusmn; {v['stderr']:.2g}" if v.get("stderr") is not None else "") + "</td>")
-        parts.append(f"<tr><td>{esc(json.dumps(p['settings']))}</td><td>{esc(p['engine'])}</td>"
-                     f"<td>{p['particle_steps']:.3g}</td><td>{(p['wall_time_s'] or 0):.1f}</td>{''.join(cells)}</tr>")
-    parts.append("</table>")
-    parts += _scatter_section(result)
-    parts += _stability_section(stability, stability_source)
-    parts.append("</body></html>")
-    return "\n".join(parts)
-
-
-def write_sweep_report(sweep_dir: Union[str, Path], stability_path: Union[str, Path]) -> Path:
-    """(Re)write ``sweep_dir/report.html`` from its ``sweep.json`` and the stability map (if the
-    file exists); returns the report path. A ``sweep.json`` that does not validate raises
-    :class:`harness.models.ResultFileError` (one line: file, field, fix)."""
-    sweep_dir = Path(sweep_dir)
-    result = load_result(sweep_dir / "sweep.json", "sweep")
-    stability_path = Path(stability_path)
-    stability = None
-    if stability_path.is_file():
-        try:
-            stability = json.loads(stability_path.read_text())
-        except ValueError:
-            stability = None
-    path = sweep_dir / "report.html"
-    write_text_atomic(path, sweep_report(result, stability, str(stability_path)))
-    return path
 
 
 def load_sweep(path: Union[str, Path]) -> tuple[SweepSpec, dict]:

@@ -278,6 +278,26 @@ def test_index_links_every_case_with_its_verdict(synthetic_out, analytic_out):
         assert "✔ PASS" in row and f'href="{case}/report.html"' in row
 
 
+def test_rerendering_gives_the_same_bytes(synthetic_out):
+    """A report drawn again from the same files is byte-identical (no date on the page, SVG ids
+    from a fixed salt, no metadata in the figures): a committed report changes only with its
+    inputs."""
+    import base64
+
+    pages = [synthetic_out / SYNTHETIC / "report.html", synthetic_out / MISSING / "report.html",
+             synthetic_out / "index.html"]
+    first = [p.read_bytes() for p in pages]
+    write_reports(synthetic_out)
+    assert [p.read_bytes() for p in pages] == first
+    write_case_report(synthetic_out, SYNTHETIC)
+    assert pages[0].read_bytes() == first[0]
+    page = first[0].decode()
+    svgs = [base64.b64decode(b).decode() for b in
+            re.findall(r'<img src="data:image/svg\+xml;base64,([A-Za-z0-9+/=]+)"', page)]
+    assert svgs and not any("<dc:date>" in s for s in svgs)
+    assert not re.search(r"\d{4}-\d\d-\d\d \d\d:\d\d UTC", page)   # no time of writing
+
+
 def test_write_reports_on_an_empty_folder(tmp_path):
     page = write_reports(tmp_path / "nothing").read_text()
     assert "No case results" in page

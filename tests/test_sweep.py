@@ -84,6 +84,45 @@ def test_sweep_report_shows_the_stability_map(tmp_path):
     assert "2.200" in page and "1.155" in page and "<script>" not in page
 
 
+def test_sweep_report_rerenders_byte_for_byte(tmp_path):
+    """The sweep page (inline SVG fronts, stability map) drawn twice from the same files is the
+    same bytes: no date in the SVG, ids from a fixed salt per front (apart within the page)."""
+    import re
+
+    from harness.sweep import write_sweep_report
+
+    d = tmp_path / "sweeps" / "s"
+    d.mkdir(parents=True)
+    pts = [{"case": f"s-{k}", "engine": "reference", "settings": {"numerics.dt_factor": f},
+            "particle_steps": ps, "wall_time_s": 1.0 + k, "cached": False,
+            "observables": {"solid_fraction": {"value": 0.81 + e, "stderr": 0.001},
+                            "coordination": {"value": 3.9 - e, "stderr": 0.01}}}
+           for k, (f, ps, e) in enumerate([(0.1, 3_000_000, 0.0), (0.3, 1_000_000, 0.002),
+                                                 (0.6, 500_000, 0.01)])]
+    fronts = {obs: [{"case": p["case"], "engine": "reference", "particle_steps": p["particle_steps"],
+                     "wall_time_s": p["wall_time_s"], "settings": p["settings"],
+                     "error": abs(p["observables"][obs]["value"] - pts[0]["observables"][obs]["value"]),
+                     "pareto": True} for p in pts] for obs in ("solid_fraction", "coordination")}
+    result = {"schema": "harness.sweep/1", "name": "s", "description": "d", "base": "b.yaml",
+              "axes": {"numerics.dt_factor": [0.1, 0.3, 0.6]},
+              "observables": ["solid_fraction", "coordination"], "points": pts,
+              "wall_time_s": 3.0, "scheduler": "local pool (1 workers)",
+              "analysis": {"reference_point": {"case": "s-0", "engine": "reference",
+                                               "settings": {"numerics.dt_factor": 0.1}},
+                           "fronts": fronts, "recommendations": []}}
+    (d / "sweep.json").write_text(json.dumps(result))
+    (tmp_path / "stability.json").write_text(json.dumps({"extremes": [], "critical_dt": [
+        {"rotation_and_friction": True, "damping": 0.0, "critical": 2.2, "linear_bound": 1.155}]}))
+    first = write_sweep_report(d, tmp_path / "stability.json").read_bytes()
+    second = write_sweep_report(d, tmp_path / "stability.json").read_bytes()
+    assert first == second
+    page = first.decode()
+    assert page.count("<svg") == 2 and "<dc:date>" not in page
+    assert "id='front-solid_fraction'" in page and "id='front-coordination'" in page
+    clips = [set(re.findall(r'<clipPath id="([^"]+)"', svg)) for svg in page.split("<svg")[1:]]
+    assert all(clips) and not clips[0] & clips[1]
+
+
 def test_scatter_against_stderr():
     from harness.sweep import scatter_against_stderr
 
