@@ -400,3 +400,37 @@ def test_failed_yade_rerun_over_a_good_run_is_marked(yade_base):
     from harness.compare import cached_summary
 
     assert cached_summary(load_case(case_file), "yade", out) is None
+
+
+@pytest.mark.yade
+def test_yade_resume_converts_a_finished_run_without_running_yade_again(yade_base):
+    """The harness killed after YADE finished (before the conversion) leaves the frames; a
+    ``--resume`` converts them without starting YADE, and a second one reuses the published file,
+    both bitwise equal to an uninterrupted run."""
+    out = yade_base / "convert"
+    shutil.copytree(yade_base / "_initial_states", out / "_initial_states")
+    case_file = out / "resume_small.yaml"
+    case_file.write_text(YADE_CASE)
+    args = ["run", str(case_file), "--engine", "yade", "--out", str(out)]
+    rdir = out / "resume_small" / "yade"
+    r = _harness(*args, env=dict(ENV, HARNESS_FAULT="yade_convert:1"))
+    assert r.returncode == -signal.SIGKILL
+    assert (rdir / "frames" / "done.json").is_file() and not (rdir / "trajectory.h5").exists()
+    r = _harness(*args, "--resume")
+    assert r.returncode == 0, r.stderr
+    log = (rdir / "run.log").read_text()
+    assert log.count("launch.py") == 1, "YADE was started again"
+    assert "holds the finished run of this plan; converting it" in log
+    assert not (rdir / "frames").exists()
+    first = out / "first.h5"
+    shutil.copy(rdir / "trajectory.h5", first)
+    r = _harness(*args, "--resume")
+    assert r.returncode == 0, r.stderr
+    assert "trajectory.h5 is complete; reusing it" in (rdir / "run.log").read_text()
+    assert json.loads((rdir / "last_attempt.json").read_text())["status"] == "ok"
+    whole = out / "whole"
+    shutil.copytree(yade_base / "_initial_states", whole / "_initial_states")
+    r = _harness("run", str(case_file), "--engine", "yade", "--out", str(whole))
+    assert r.returncode == 0, r.stderr
+    assert _same_trajectory(first, whole / "resume_small" / "yade" / "trajectory.h5") > 5
+    assert _same_trajectory(rdir / "trajectory.h5", first) > 5

@@ -98,7 +98,8 @@ def _yade_version(loaded: "LoadedCase") -> str:
 def _yade_run(req: RunRequest) -> "RunInfo":
     from harness.engines.yade import run_yade
 
-    return run_yade(req.loaded, req.plan, req.initial_state, req.run_dir, timeout_s=req.timeout_s)
+    return run_yade(req.loaded, req.plan, req.initial_state, req.run_dir, timeout_s=req.timeout_s,
+                    resume=req.resume)
 
 
 BUILTIN = (

@@ -22,6 +22,7 @@ from typing import Optional
 
 import numpy as np
 
+from harness import faults
 from harness.atomic import partial_path, write_text_atomic
 from harness.caseio import LoadedCase
 from harness.engines import EngineError, RunInfo
@@ -165,9 +166,45 @@ def _command(install) -> list[str]:
     return [install.interpreter, str(LAUNCH), str(SHEAR)]
 
 
+def _published_run(traj_path: Path, loaded: LoadedCase, n_frames: int, state) -> Optional[RunInfo]:
+    """The RunInfo of a complete published trajectory of this case and scripts version (a crash
+    after the publish, or a summary that failed), or None."""
+    from harness.trajectory import Trajectory
+
+    if not traj_path.exists():
+        return None
+    try:
+        with Trajectory(traj_path) as t:
+            ok = (t.case_hash == loaded.hash and t.n_frames == n_frames and "loop_time_s" in t.attrs
+                  and t.engine == "yade" and t.engine_version.endswith(f"(scripts {scripts_hash()})"))
+            if not ok:
+                return None
+            return RunInfo(engine="yade", engine_version=t.engine_version, n_particles=state.n,
+                           steps=int(t.step[-1]), strain=float(t.strain[-1]),
+                           wall_time_s=float(t.attrs.get("wall_time_s", 0.0)),
+                           loop_time_s=float(t.attrs["loop_time_s"]), trajectory=traj_path,
+                           extra={"reused": "published trajectory.h5 (harness run --resume)"})
+    except Exception:  # unreadable: not reusable, the run is redone
+        return None
+
+
+def _finished_frames(frames_dir: Path, plan_path: Path, run_plan: RunPlan, n_frames: int) -> bool:
+    """Whether ``frames_dir`` holds a finished YADE run of exactly this plan (its plan.json, every
+    frame and done.json): its conversion was interrupted, and a resume converts it again."""
+    if not (frames_dir / "done.json").is_file() or not plan_path.is_file():
+        return False
+    if plan_path.read_text() != run_plan.to_json() + "\n":
+        return False
+    return all(frame_path(frames_dir, k).is_file() for k in range(n_frames))
+
+
 def run_yade(loaded: LoadedCase, plan: RunPlan, initial_state: Path, run_dir: Path, *,
-             timeout_s: Optional[float] = None) -> RunInfo:
-    """Run ``plan`` from ``initial_state`` in YADE; writes run_dir/{plan.json, run.log, trajectory.h5}."""
+             timeout_s: Optional[float] = None, resume: bool = False) -> RunInfo:
+    """Run ``plan`` from ``initial_state`` in YADE; writes run_dir/{plan.json, run.log, trajectory.h5}.
+
+    ``resume``: a complete published trajectory of this case and scripts version is reused, and
+    the frames of a finished YADE run of the same plan whose conversion did not end (a crash, a
+    killed harness) are converted without running YADE again."""
     try:
         install = find_yade()
     except YadeNotFound as exc:
@@ -184,19 +221,32 @@ def run_yade(loaded: LoadedCase, plan: RunPlan, initial_state: Path, run_dir: Pa
     frames_dir = (run_dir / "frames").resolve()
     traj_path = run_dir / "trajectory.h5"
     log_path = run_dir / "run.log"
+    run_plan = dataclasses.replace(plan, initial_state=str(initial_state), frames_dir=str(frames_dir),
+                                   burst_origins=plan.fitting_bursts())
+    plan_path = (run_dir / "plan.json").resolve()
+    schedule = run_plan.frame_steps()
+    n_frames = len(schedule)
+    if resume:
+        reused = _published_run(traj_path, loaded, n_frames, state)
+        if reused is not None:
+            with open(log_path, "a", encoding="utf-8") as log:
+                print(f"resume: {traj_path.name} is complete; reusing it", file=log)
+            shutil.rmtree(frames_dir, ignore_errors=True)
+            return reused
+        if _finished_frames(frames_dir, plan_path, run_plan, n_frames):
+            with open(log_path, "a", encoding="utf-8") as log:
+                print(f"resume: {frames_dir.name}/ holds the finished run of this plan; "
+                      "converting it", file=log)
+            return _convert_finished(frames_dir, traj_path, run_plan, schedule, state, loaded,
+                                     install)
     # A failed run must not leave an older trajectory that looks like its result.
     for stale in (traj_path, partial_path(traj_path)):
         if stale.exists():
             stale.unlink()
     if frames_dir.exists():
         shutil.rmtree(frames_dir)
-    run_plan = dataclasses.replace(plan, initial_state=str(initial_state), frames_dir=str(frames_dir),
-                                   burst_origins=plan.fitting_bursts())
-    plan_path = (run_dir / "plan.json").resolve()
     write_text_atomic(plan_path, run_plan.to_json() + "\n")
 
-    schedule = run_plan.frame_steps()
-    n_frames = len(schedule)
     cmd = _command(install) + [str(plan_path)]
     env = dict(os.environ, OMP_NUM_THREADS="1", HARNESS_YADE_PYDIR=install.package_dir,
                PYTHONUNBUFFERED="1")
@@ -235,22 +285,36 @@ def run_yade(loaded: LoadedCase, plan: RunPlan, initial_state: Path, run_dir: Pa
             raise EngineError(f"YADE ended (exit 0) without finishing: {frames_done}/{n_frames} "
                               f"frames{'' if done_path.exists() else ', no done.json'}; "
                               f"last lines of run.log: {_tail(log_path)}")
-        done = json.loads(done_path.read_text())
-        version = str(done.get("yade_version") or install.version)
-        extra = {"verlet_dist": run_plan.verlet_dist, "lz": run_plan.lz,
-                 "collider_runs": done.get("collider_runs"),
-                 "collider_reinits": done.get("collider_reinits"),
-                 "flips": done.get("flips"), "threads": 1,
-                 "launcher": "yade_scripts/launch.py (no servers)",
-                 "interpreter": install.interpreter}
-        strain = _convert(frames_dir, traj_path, run_plan, schedule, state, loaded, version, extra,
-                          done)
-    finally:
+    except BaseException:
         if os.environ.get("HARNESS_KEEP_FRAMES") != "1" and frames_dir.exists():
             shutil.rmtree(frames_dir, ignore_errors=True)
-    wall = time.perf_counter() - t_start
+        raise
+    info = _convert_finished(frames_dir, traj_path, run_plan, schedule, state, loaded, install)
+    return dataclasses.replace(info, wall_time_s=time.perf_counter() - t_start)
+
+
+def _convert_finished(frames_dir: Path, traj_path: Path, run_plan: RunPlan, schedule, state,
+                      loaded: LoadedCase, install) -> RunInfo:
+    """trajectory.h5 from the frames of a finished YADE run; the frames are removed once it is
+    published (kept when the conversion fails, so that ``--resume`` can convert them again, or
+    always with HARNESS_KEEP_FRAMES=1)."""
+    t0 = time.perf_counter()
+    faults.point("yade_convert")  # YADE has finished, nothing converted yet (tests)
+    done = json.loads((frames_dir / "done.json").read_text())
+    version = str(done.get("yade_version") or install.version)
+    extra = {"verlet_dist": run_plan.verlet_dist, "lz": run_plan.lz,
+             "collider_runs": done.get("collider_runs"),
+             "collider_reinits": done.get("collider_reinits"),
+             "flips": done.get("flips"), "threads": 1,
+             "launcher": "yade_scripts/launch.py (no servers)",
+             "interpreter": install.interpreter}
+    strain = _convert(frames_dir, traj_path, run_plan, schedule, state, loaded, version, extra,
+                      done)
+    if os.environ.get("HARNESS_KEEP_FRAMES") != "1":
+        shutil.rmtree(frames_dir, ignore_errors=True)
     return RunInfo(engine="yade", engine_version=engine_version(version), n_particles=state.n,
-                   steps=run_plan.total_steps, strain=strain, wall_time_s=wall,
+                   steps=run_plan.total_steps, strain=strain,
+                   wall_time_s=float(done.get("wall_time_s") or 0.0) + time.perf_counter() - t0,
                    loop_time_s=float(done["loop_time_s"]), trajectory=traj_path,
                    extra=dict(extra, yade_wall_time_s=done.get("wall_time_s")))
 
