@@ -161,14 +161,18 @@ def extreme_run(label: str, overrides: dict, out: Path) -> dict:
 
 
 def stability_map(out: Path, quick: bool = False, log=print) -> dict:
+    from harness.progress import bar
+
     result = {"schema": "harness.stability/1", "extremes": []}
-    for label, overrides in EXTREMES:
-        if quick and label not in QUICK:
-            continue
+    todo = [(label, o) for label, o in EXTREMES if not quick or label in QUICK]
+    runs_bar = bar(len(todo), "extreme settings", "run")
+    for label, overrides in todo:
         r = extreme_run(label, overrides, out)
+        runs_bar.update(1)
         result["extremes"].append(r)
         log(f"{label:35s} {r['status']}" + (f" ({r.get('message', '')[:120]})" if r["status"] != "ran" else
                                             f", {r['steps']} steps, {r['wall_time_s']:.1f} s"))
+    runs_bar.close()
     result["critical_dt"] = dt_map(steps=2000 if quick else 4000)
     for r in result["critical_dt"]:
         log(f"critical dt factor, rotation={r['rotation_and_friction']}, damping={r['damping']}: "
