@@ -1,43 +1,62 @@
 # Why each observable checked against the paper is (or is not) reproduced, from the measurements
 # cited. The verdicts and values are not written here: harness.paper_results takes them from
-# comparison.json. Sweeps: reports/sweeps/quasistatic_limit/sweep.json (N = 1000, mu = 0.5, I and
-# kn/P0 varied) and reports/sweeps/friction/sweep.json (N = 1000, I = 1e-3, kn/P0 = 1e3, mu varied).
+# comparison.json. Runs: paper_dt_k1e4 (the paper's step, a strain of 1e-7 per step, N = 4000,
+# `harness compare cases/paper_dt_k1e4.yaml --out reports/paper`), paper_dt_yade_1000 (the same
+# line at N = 1000 on both engines, `harness compare cases/paper_dt_yade_1000.yaml --out
+# reports/paper`), and paper_4000 / paper_yade_2000 (I = 1e-3, 3.6e-7 per step, measured with the
+# observables before bursts, the direct-sum spectrum and the fixed alpha window). Sweeps:
+# `harness sweep cases/sweeps/paper_friction.yaml` (the paper's line, N = 1000, mu varied),
+# cases/sweeps/quasistatic_limit.yaml and cases/sweeps/friction.yaml (I = 1e-3 and above).
 solid_fraction: >
-  Insensitive to every parameter the paper leaves open: 0.810 to 0.817 over the nine points of the
-  quasistatic sweep (I = 1e-2 to 1e-3, kn/P0 = 1e3 to 1e5) at mu = 0.5; it rises to 0.838 only at
-  mu = 0.1 (friction sweep).
+  Insensitive to everything the paper leaves open: 0.8174 +- 0.0003 at N = 4000 and 0.8187 (reference)
+  / 0.8165 (YADE) at N = 1000 on the paper's line, 0.816 at I = 1e-3, 0.810 to 0.817 over the
+  quasistatic sweep (I = 1e-2 to 1e-3, kn/P0 = 1e3 to 1e5) at mu = 0.5; it rises only as the friction
+  falls (0.835 at mu = 0.1, paper_friction).
 coordination: >
-  Z counts every disc, and at mu = 0.5 about a fifth of them are rattlers (fewer than two contacts,
-  removed iteratively). Z falls with the stiffness number (2.78, 2.53, 2.31 at kn/P0 = 1e3, 1e4, 1e5, I = 1e-3)
-  and rises as friction falls (2.78, 3.06, 3.25, 3.49 at mu = 0.5, 0.3, 0.2, 0.1); 3.8 is reached
-  only by the coordination of the non-rattlers at mu = 0.1 (3.81), where the solid fraction is
-  0.838. The paper states neither its friction coefficient nor whether rattlers are counted, so
-  3.8 fits a lower friction than the 0.5 assumed here, or a count without rattlers.
+  Z counts every disc, and about a fifth of them are rattlers (rattler fraction 0.19 at N = 4000
+  on the paper's line; fewer than two contacts, removed iteratively). Z = 2.60 there, 3.19
+  without rattlers, the same as at N = 1000 (2.58, 3.19; YADE 2.61, 3.19) and 0.07 above
+  I = 1e-3 (2.53). On the paper's line no friction gives the paper's pair (paper_friction, N =
+  1000): Z rises from 2.58 to 3.34 and Z without rattlers from 3.19 to 3.71 as mu falls from 0.5
+  to 0.1, while phi rises from 0.819 to 0.835. The nearest point to (0.8, 3.8) is mu = 0.1
+  (cases/paper_dt_best.yaml, not run yet). The paper states neither its friction nor whether it
+  counts rattlers.
 flatness_short: >
-  The flatness at the finest window (one time step) is not a material constant. At the paper
-  cases' settings (I = 1e-3, kn/P0 = 1e4, mu = 0.5) it falls with the system size, 8.5 +- 1.2,
-  6.3 +- 0.5, 4.4 +- 0.6 at N = 1000 (quasistatic sweep), 2000 (paper_yade_2000), 4000
-  (paper_4000); it grows steeply as the inertial number falls (1.5, 3.3, 8.5 at I = 1e-2, 3e-3,
-  1e-3, N = 1000) and as friction falls (8, 14, 22, 59 at mu = 0.5, 0.3, 0.2, 0.1). Agreement
-  with the paper's 5 at its N = 4000 holds at one point of a steep surface in I and mu, neither of
-  which the paper states.
+  flatness_short is the flatness of v_y at one time step, as the paper's Fig. 3 starts. On the
+  paper's line it is 15 +- 3 (N = 4000; N = 1000: 15 +- 4 reference, 19 +- 7 YADE), three times
+  the paper's 5 and three times its value at I = 1e-3 (F_y 5.1 +- 1.4 at paper_4000): it grows
+  as the strain per step falls. The whole curve F_y(tau) from one step to tau = 1 (bursts below
+  one frame): flat near 15 up to tau = 2e-6, a maximum of about 21 near tau = 1e-4, then a fall
+  through 5 at tau = 6e-3, 1 at 0.05 and 0.5 at 0.2 (N = 4000). It has the paper's shape, a
+  non-Gaussian pdf at short windows relaxing to a Gaussian one, but its plateau is higher: the
+  paper's 5 is reached here at a window of about 6e-3. F_x is lower (11 at one step).
 flatness_long: >
-  At N = 4000 the flatness falls from 3.8 at a window of 1e-3 to 0.45 at 0.04, then shows a bump of
-  0.6 +- 0.2 between windows of 0.1 and 0.3 before it crosses zero near 0.4. The steady part of the
-  run (strain 0.6 to 2.2) holds only 8 independent windows of 0.2, hence the error; at N = 1000
-  and 2000 the value at 0.2 is 0.2 +- 0.13 and 0.18 +- 0.12, within the band. The bump at N = 4000
-  is 3 standard errors from 0: a longer run would tell whether it is real.
+  F_y at tau = 0.2 is 0.50 +- 0.12 at N = 4000 on the paper's line, at the edge of the band; F_y
+  crosses 0 near tau = 0.7, while F_x is within 0.05 of 0 from tau = 0.07 to 0.4 (about 0.5
+  at 0.55 and 0.74, from only three independent windows). At N = 1000 the
+  value at 0.2 (0.60 reference, 0.35 YADE) has no error bar: the steady state of a strain-1 run
+  holds fewer than 4 independent windows of 0.2. The paper's "0 above tau = 0.2" holds for F_x
+  here, and for F_y only at windows of a few tenths.
 spectral_exponent: >
-  beta rises with the system size (0.92, 0.97, 1.02 at N = 1000, 2000, 4000, I = 1e-3,
-  kn/P0 = 1e4, mu = 0.5), with the stiffness number (0.88, 0.92, 1.02 at kn/P0 = 1e3, 1e4, 1e5,
-  N = 1000; 1.19 at I = 1e-2, kn/P0 = 1e5) and as friction falls (1.10, 1.13, 1.16 at mu = 0.3,
-  0.2, 0.1). The paper's 1.24 lies beyond every value measured here but on the side these trends
-  point to (stiffer contacts, lower friction, larger N). The fit spans one decade of k up to 0.5/D,
-  where a white-noise field already gives a slope of about 0.2 (finite grid).
+  beta is fitted to E(k) of the one-step fluctuating velocities (the direct Fourier sum over the
+  discs, sampling leakage removed: beta = 0 +- 0.05 on uncorrelated velocities, tests/
+  test_spectrum.py): 0.53 +- 0.05 at N = 4000 and 0.40 (reference) / 0.49 (YADE) at N = 1000 on
+  the paper's line. The paper calls E(k) independent of the window; here beta rises with it:
+  0.53, 0.80, 1.39 for one step and tracer windows of 1e-3 and 0.1 along the flow (1.34 without
+  the lowest mode; across the flow 0.65, 0.91, 1.59), N = 4000; 0.40, 0.65, 1.25 at N = 1000.
+  The paper's 1.24 is met by the windows near 0.1, not by one step. The values of paper_4000 and
+  paper_yade_2000 (0.96 to 1.02) came from the nearest-disc grid, which gives 0.24 on
+  uncorrelated velocities; their rise with N is withdrawn.
 diffusion_exponent: >
-  alpha (pairs initially in contact, as in the paper) stays between 0.70 and 0.80 at all 13 sweep
-  points (I = 1e-2 to 1e-3, kn/P0 = 1e3 to 1e5, mu = 0.1 to 0.5) and rises only slowly with the
-  system size (0.73, 0.77, 0.78 at N = 1000, 2000, 4000). The single-particle exponent rises faster
-  (0.69, 0.78, 0.87 +- 0.01), so at N = 4000 the self-diffusion is within the paper's 0.9 while
-  the pair dispersion is not. The remaining difference is not explained by these measurements;
-  the paper gives neither its fit range nor how it averages the x and y components.
+  alpha is fitted over the three decades of tau ending at 0.1 (fixed in the case before the run,
+  the same for every N): 0.831 +- 0.006 at N = 4000 on the paper's line, 0.80 +- 0.03 (reference)
+  / 0.86 +- 0.02 (YADE) at N = 1000. Per decade (N = 4000): 0.99 from one step to 1e-6
+  (ballistic), 0.79, 0.90 (1e-5 to 1e-4), 0.89 (1e-4 to 1e-3), 0.84, 0.76 (1e-2 to 1e-1): the
+  paper's 0.9 holds over the two decades from 1e-5 to 1e-3, and the local slope falls below it
+  at longer windows. Single particles: 0.84 +- 0.01. The earlier "alpha rises with N" (0.73 /
+  0.77 / 0.78) came from fit windows that differed between the runs and is withdrawn. The
+  homogeneity check flags every window of both runs (the lowest across-flow mode holds 86 to 96
+  % of the mean u_x(y) profile's energy, amplitude 1.4 to 3.5 gdot D), but at N = 4000 the mode
+  does not keep its place: its phase coherence over the steady state is R = 0.12 (p = 0.57,
+  `python benchmarks/band_persistence.py`), a transient box-scale mode rather than a shear
+  band; at N = 1000 it persists over the 0.5 strain of its one window (R = 0.70, p = 0.005).
