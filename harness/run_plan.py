@@ -20,16 +20,16 @@ same quantity as the frame windows (``/bursts`` in :mod:`harness.trajectory`).
 """
 from __future__ import annotations
 
-import bisect
 import dataclasses
 import json
 import math
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from typing import Literal, Optional
 
 from harness.case import (Case, GeneratedPacking, mean_diameter, radius_bounds, shear_rate,
                           time_step)
+from yade_scripts.schedule import FrameSchedule  # the one schedule: shear.py steps by it too
 
 PLAN_SCHEMA = "harness.runplan/1"
 
@@ -114,55 +114,11 @@ class RunPlan:
                      if no in want and kind == "shear" and kind2 == "shear"
                      and step2 - step > self.burst_lags[-1])
 
-    def frame_steps(self) -> "FrameSchedule":
+    def frame_steps(self) -> FrameSchedule:
         """(global step, frame number, phase kind) of every frame, frame 0 first (a lazy
-        sequence: its length and items are computed, never stored)."""
+        sequence: its length and items are computed, never stored). The class is
+        ``yade_scripts.schedule.FrameSchedule``, the one ``yade_scripts/shear.py`` steps by."""
         return FrameSchedule(self.phases)
-
-
-class FrameSchedule(Sequence):
-    """The frame schedule of a plan as a read-only sequence of (step, frame number, kind).
-
-    Inside a phase of ``steps`` steps a frame follows every ``frame_every`` steps and the last
-    step, so the phase holds ``ceil(steps / frame_every)`` frames; item ``i`` is found by
-    arithmetic, so that a schedule of 10^9 frames costs nothing until it is walked.
-    """
-
-    def __init__(self, phases: Sequence[PhasePlan]):
-        self._phases = [(int(p.steps), int(p.frame_every), p.kind) for p in phases]
-        self._first: list[int] = []      # frame number of each phase's first frame
-        self._start: list[int] = []      # global step before each phase
-        n, step = 1, 0
-        for steps, every, _ in self._phases:
-            self._first.append(n)
-            self._start.append(step)
-            n += -(-steps // every)
-            step += steps
-        self._n = n
-
-    def __len__(self) -> int:
-        return self._n
-
-    def _item(self, i: int) -> tuple[int, int, str]:
-        if i == 0:
-            return (0, 0, "start")
-        k = bisect.bisect_right(self._first, i) - 1
-        steps, every, kind = self._phases[k]
-        j = i - self._first[k] + 1          # 1-based frame within the phase
-        return (self._start[k] + min(j * every, steps), i, kind)
-
-    def __getitem__(self, index):  # type: ignore[override]
-        if isinstance(index, slice):
-            return (self._item(i) for i in range(*index.indices(self._n)))
-        i = int(index)
-        if i < 0:
-            i += self._n
-        if not 0 <= i < self._n:
-            raise IndexError(f"frame {index} of a {self._n}-frame schedule")
-        return self._item(i)
-
-    def __iter__(self) -> Iterator[tuple[int, int, str]]:
-        return (self._item(i) for i in range(self._n))
 
 
 #: burst lags per decade of steps (log spaced; gaps never wider than 10**(1/5) = 0.2 decade)

@@ -1,6 +1,6 @@
 """Contact law of one candidate pair: YADE's Ig2_Sphere_Sphere_ScGeom + Ip2_FrictMat_FrictMat_FrictPhys
-+ Law2_ScGeom_FrictPhys_CundallStrack in 2D (yade_notes 3-5, 12.1), and the stress sum of
-``utils.getStress()`` over the same contacts (yade_notes 7.1).
++ Law2_ScGeom_FrictPhys_CundallStrack in 2D (docs/yade_step.md §3–§5, §12.1), and the stress sum
+of ``utils.getStress()`` over the same contacts (docs/yade_step.md §7.1).
 
 These are plain Python functions; :mod:`reference_engine.kernels` compiles each in the flavours
 it needs (serial or threaded, exact or fastmath). A slot of the neighbour list is a candidate pair (i < j, image c). Its history: ``active`` (a

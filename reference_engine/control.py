@@ -1,5 +1,5 @@
-"""Stress and the strain-rate servo of yade_notes 7.1, run after the force loop of a step (the
-stress sums themselves are taken inside the force loop, contact.pair_forces).
+"""Stress and the strain-rate servo of docs/yade_step.md §7.1, run after the force loop of a step
+(the stress sums themselves are taken inside the force loop, contact.pair_forces).
 
 The stress is YADE's ``utils.getStress()*Lz``: ``sum (Fn + Fs) (x_i - x_j - H c)^T / det3 * Lz``
 with ``det3 = H00 (H11 Lz)`` (Eigen's 3x3 determinant of the block-diagonal cell), tension > 0.

@@ -1,5 +1,5 @@
-"""YADE's NewtonIntegrator for discs in a periodic cell (yade_notes 2): leapfrog with the mean-field
-impulse, the convective term and non-viscous (Cundall) damping per component.
+"""YADE's NewtonIntegrator for discs in a periodic cell (docs/yade_step.md §2): leapfrog with the
+mean-field impulse, the convective term and non-viscous (Cundall) damping per component.
 
 Velocities v and spins w are absolute half-step values (they include L x and the mean spin).
 With Lp the velocity gradient of the previous step and L the one set this step:

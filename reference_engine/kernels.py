@@ -1,6 +1,6 @@
 """The compiled step loop: many steps per call, Python only between chunks.
 
-One step is YADE's (yade_notes 12.1): cell prologue; neighbour-list upkeep; forces of every
+One step is YADE's (docs/yade_step.md §12.1): cell prologue; neighbour-list upkeep; forces of every
 candidate pair with the stress sums; servo; dynamics-neutral flip; per-body force gather (threaded
 flavours) and Newton, which also takes the next step's list check.
 
@@ -126,7 +126,7 @@ def _step_begin(pos, radius, cell, lst_i, lst_j, lst_c, act, nold, fs, knks, out
 @njit(cache=True, inline="always")
 def _step_control(cell, lst_c, iv, fv, mode):
     """Next L (servo or fixed; the stress of this step is in place), then the dynamics-neutral
-    flip (yade_notes 6.5)."""
+    flip (docs/yade_step.md §6.5)."""
     m = iv[I_M]
     next_velocity_gradient(mode, cell[C_STRESS], fv[F_P0], fv[F_GAIN], fv[F_RATE], cell[C_LFIX],
                            cell[C_LNEW])
@@ -318,5 +318,5 @@ def entry_point(variant: str, threaded: bool, arrays: tuple, mode: int, friction
 
 
 def set_threads(threads: int) -> None:
-    """numba threads for the threaded flavours (OpenMP layer, see perf_notes)."""
+    """numba threads for the threaded flavours (OpenMP layer, docs/performance.md §4.1)."""
     numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))

@@ -16,7 +16,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Optional, Union
 
-os.environ.setdefault("NUMBA_THREADING_LAYER", "omp")  # perf_notes: TBB degraded 10x, workqueue 20x
+os.environ.setdefault("NUMBA_THREADING_LAYER", "omp")  # docs/performance.md §4.1: TBB degraded 10x, workqueue 20x
 
 import numpy as np  # noqa: E402
 

@@ -3,7 +3,7 @@
 Positions are never wrapped (as in YADE): a pair (i, j) with integer image c has branch vector
 ``d = (x_j + H c) - x_i``. Every expression below evaluates in the order YADE's Eigen code does
 (left to right, no fused multiply-add), so that products with the zero entries of the 3D
-matrices vanish exactly and the 2D results carry the same bits (yade_notes 2, 6.1).
+matrices vanish exactly and the 2D results carry the same bits (docs/yade_step.md §2, §6.1).
 """
 from __future__ import annotations
 

@@ -5,12 +5,13 @@ Usage (YADE's own interpreter, e.g. Debian's /usr/bin/python3.11)::
     python3.11 yade_scripts/launch.py yade_scripts/shear.py PLAN.json
 
 The standard launcher (``yade -x``) always starts a Python prompt server and an info server bound
-to all interfaces (yade_notes 10). This wrapper does what the launcher does for a script, minus
-the servers: one OpenMP thread (set before ``import yade``), YADE's package folder on
-``sys.path`` (``HARNESS_YADE_PYDIR``, default the Debian path), ``from yade import *``,
-``from yade.utils import *`` and ``from math import *`` in the script's globals, and
-``sys.argv = [script, *args]``. A Python exception ends the process with exit code 1 and the
-traceback on stderr.
+to all interfaces (docs/yade_step.md §10). This wrapper does what the launcher does for a script,
+minus the servers: one OpenMP thread (set before ``import yade``), YADE's package folder on
+``sys.path`` (``HARNESS_YADE_PYDIR``, default the Debian path), the script's own folder first on
+``sys.path`` (as ``python SCRIPT.py`` does; shear.py imports plan_io and schedule by name),
+``from yade import *``, ``from yade.utils import *`` and ``from math import *`` in the script's
+globals, and ``sys.argv = [script, *args]``. A Python exception ends the process with exit code 1
+and the traceback on stderr.
 """
 import builtins
 import os
@@ -30,6 +31,8 @@ def main(argv):
     pydir = os.environ.get("HARNESS_YADE_PYDIR") or DEFAULT_PYDIR
     if pydir not in sys.path:
         sys.path.insert(0, pydir)
+    # the script's folder first, as `python SCRIPT.py` does (its helper modules, by name)
+    sys.path.insert(0, os.path.dirname(script))
     import yade  # noqa: F401  (boots the C++ core, no servers)
     import yade.config  # noqa: F401
     import yade.runtime

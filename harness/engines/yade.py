@@ -37,14 +37,12 @@ _POLL_S = 0.1
 
 
 def scripts_hash() -> str:
-    """Short hash of the YADE scripts (part of the version: a changed script is a new engine)."""
-    import hashlib
+    """Short hash (12 hex digits) of the code of the YADE scripts, ``yade_scripts/*.py`` (part of
+    the version: a changed script is a new engine). Comments, docstrings and formatting do not
+    count (``reference_engine.code_digest``), so a documentation edit keeps cached runs valid."""
+    from reference_engine import code_digest
 
-    h = hashlib.sha256()
-    for path in sorted(SCRIPTS_DIR.glob("*.py")):
-        h.update(path.name.encode())
-        h.update(path.read_bytes())
-    return h.hexdigest()[:12]
+    return code_digest(SCRIPTS_DIR.glob("*.py"))[:12]
 
 
 def engine_version(version: Optional[str] = None) -> str:
