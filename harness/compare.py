@@ -26,10 +26,10 @@ from typing import Optional
 from harness.atomic import write_json_atomic
 from harness.caseio import CaseError, LoadedCase, load_case
 from harness.engines import EngineError, run_directory, run_engine
-from harness.models import checked, load_result
+from harness.models import COMPARISON_SCHEMA, checked, load_result
 from harness.paper import PAPER_VALUES
 
-SCHEMA = "harness.comparison/1"
+SCHEMA = COMPARISON_SCHEMA
 EXIT_OK, EXIT_FAIL, EXIT_BAD = 0, 1, 2
 
 

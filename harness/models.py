@@ -1,7 +1,7 @@
 """Typed models (pydantic v2) of the result files after ``trajectory.h5``; one loader for them all.
 
 * ``summary.json``    (``harness.summary/1``):    :class:`Summary`, kind ``"summary"``;
-* ``comparison.json`` (``harness.comparison/1``): :class:`Comparison`, each check a :class:`Check`
+* ``comparison.json`` (``harness.comparison/2``): :class:`Comparison`, each check a :class:`Check`
   with its :class:`CheckStatus`, kind ``"comparison"``;
 * ``sweep.json``      (``harness.sweep/1``):      :class:`Sweep`, kind ``"sweep"``;
 * ``bench.json``      (``harness.bench/1``):      :class:`Bench`, kind ``"bench"``.
@@ -14,10 +14,13 @@ infinities into null (``harness.summary._clean``).
 
 Versioning: each model has its current schema string (``SCHEMA``) and the older ones it still
 reads (``OLDER``); a file of an older schema is turned into the current one in memory by the
-model's :meth:`ResultModel.migrate` (the file on disk is not rewritten). Today every model is at
-version 1 and only :class:`Bench` migrates (the hand-written table shapes the report has always
-accepted). A new version bumps ``SCHEMA``, moves the old string to ``OLDER`` and teaches
-``migrate`` the step.
+model's :meth:`ResultModel.migrate` (the file on disk is not rewritten). A version changes when
+the format does: summary, sweep and bench are at version 1; comparison is at version 2 since
+engine checks pair any registered engines (``against`` is any engine name, one check per pair
+of the first engine with each other one; version 1 had only reference against yade, a special
+case of it, so a version-1 file migrates by its schema string alone); :class:`Bench` also reads
+the hand-written table shapes the report has always accepted. A new version bumps ``SCHEMA``,
+moves the old string to ``OLDER`` and teaches ``migrate`` the step.
 
 Readers go through :func:`load_result`; writers pass their dict through :func:`checked` before
 writing it (the dict is written as it is: validation never changes a written byte). A file with
@@ -36,7 +39,7 @@ from pydantic import (BaseModel, ConfigDict, Field, ValidationError, ValidationI
                       field_validator, model_validator)
 
 SUMMARY_SCHEMA = "harness.summary/1"
-COMPARISON_SCHEMA = "harness.comparison/1"
+COMPARISON_SCHEMA = "harness.comparison/2"
 SWEEP_SCHEMA = "harness.sweep/1"
 BENCH_SCHEMA = "harness.bench/1"
 
@@ -272,7 +275,9 @@ class Comparison(ResultModel):
     SCHEMA: ClassVar[str] = COMPARISON_SCHEMA
     FIX: ClassVar[str] = "rerun `harness compare {case}`"
 
-    schema_: Literal["harness.comparison/1"] = Field(alias="schema")
+    OLDER: ClassVar[tuple] = ("harness.comparison/1",)
+
+    schema_: Literal["harness.comparison/2"] = Field(alias="schema")
     case: str
     case_hash: str
     tier: str
@@ -286,6 +291,12 @@ class Comparison(ResultModel):
     n_not_computed: int
     steady_window: Optional[SteadyWindow] = None
     ensemble: Optional[Ensemble] = None
+
+    @classmethod
+    def migrate(cls, data: Any) -> dict:
+        """Version 1 (reference against yade only, ``against`` one of yade, paper, analytic) is
+        version 2 with two engines: only the schema string changes."""
+        return dict(data, schema=COMPARISON_SCHEMA)
 
     @field_validator("passed", "n_checks", "n_failed", "n_not_computed")
     @classmethod

@@ -61,7 +61,7 @@ def test_ci_case_passes(path, out_dir, capsys):
     assert result["n_checks"] > 0
     assert result["passed"], [c for c in result["checks"] if not c["passed"]]
     saved = json.loads((out_dir / result["case"] / "comparison.json").read_text())
-    assert saved["schema"] == "harness.comparison/1" and saved["passed"] is True
+    assert saved["schema"] == "harness.comparison/2" and saved["passed"] is True
 
 
 # The engines must agree on every long case; a check against the paper may fail, "not

@@ -35,8 +35,12 @@ def test_the_committed_results_are_there():
 @pytest.mark.parametrize("path,kind", COMMITTED, ids=[str(p.relative_to(ROOT)) for p, _ in COMMITTED])
 def test_every_committed_result_file_validates(path, kind):
     data = load_result(path, kind)
-    # a current file is read as it is: the model changes no number
-    assert data == json.loads(path.read_text())
+    raw = json.loads(path.read_text())
+    # a file is read as it is (a version-1 comparison gets the version-2 schema string only):
+    # the model changes no number
+    assert {k: v for k, v in data.items() if k != "schema"} == \
+        {k: v for k, v in raw.items() if k != "schema"}
+    assert data["schema"] == MODELS[kind].SCHEMA
     model = load_result(path, kind, model=True)
     assert isinstance(model, MODELS[kind]) and model.schema_ == MODELS[kind].SCHEMA
 
@@ -99,7 +103,7 @@ def test_wrong_schema_string_gives_one_line(tmp_path):
         load_result(p, "comparison")
     msg = _one_line(info.value)
     assert msg.startswith(f"{p}: comparison file, schema 'harness.comparison/9': schema: ")
-    assert "unknown schema (this harness reads harness.comparison/1)" in msg
+    assert "unknown schema (this harness reads harness.comparison/2, harness.comparison/1)" in msg
     assert "fix: rerun `harness compare paper_4000`" in msg
     # a summary given where a comparison is expected is an unknown schema too
     s = tmp_path / "summary.json"
@@ -162,7 +166,7 @@ def test_no_number_is_required_to_be_finite():
 def test_a_writer_cannot_write_an_invalid_file(tmp_path):
     with pytest.raises(ResultFileError, match="a bug of the harness"):
         checked({"schema": SUMMARY_SCHEMA, "case": "x"}, "summary", tmp_path / "summary.json")
-    with pytest.raises(ResultFileError, match="a writer must write harness.comparison/1"):
+    with pytest.raises(ResultFileError, match="a writer must write harness.comparison/2"):
         checked({"schema": "harness.comparison/0"}, "comparison", tmp_path / "comparison.json")
     from harness.summary import write_summary
 
@@ -243,3 +247,13 @@ def test_harness_schema_prints_the_result_models(capsys):
 
     assert json.loads(capsys.readouterr().out) == Case.model_json_schema()
     assert set(Summary.model_json_schema(by_alias=True)["required"]) >= {"schema", "observables", "curves"}
+
+
+def test_a_version_1_comparison_is_read_as_version_2():
+    """Committed comparisons of version 1 (reference against yade only) migrate in memory."""
+    path = REPORTS / "paper" / "paper_4000" / "comparison.json"
+    assert json.loads(path.read_text())["schema"] == "harness.comparison/1"
+    got = load_result(path, "comparison")
+    assert got["schema"] == "harness.comparison/2"
+    assert {k: v for k, v in got.items() if k != "schema"} == \
+        {k: v for k, v in json.loads(path.read_text()).items() if k != "schema"}
