@@ -120,7 +120,7 @@ def test_missing_required_field_names_file_and_field(tmp_path):
     with pytest.raises(ResultFileError) as info:
         load_result(p, "comparison")
     msg = _one_line(info.value)
-    assert msg.startswith(f"{p}: comparison file, schema 'harness.comparison/1': checks[0].status: "
+    assert msg.startswith(f"{p}: comparison file, schema 'harness.comparison/2': checks[0].status: "
                           "Field required")
     assert info.value.field == "checks[0].status" and "fix: rerun `harness compare" in msg
     s = json.loads((REPORTS / "paper" / "paper_4000" / "reference" / "summary.json").read_text())
@@ -251,7 +251,7 @@ def test_harness_schema_prints_the_result_models(capsys):
 
 def test_a_version_1_comparison_is_read_as_version_2():
     """Committed comparisons of version 1 (reference against yade only) migrate in memory."""
-    path = REPORTS / "paper" / "paper_4000" / "comparison.json"
+    path = REPORTS / "paper" / "paper_yade_2000" / "comparison.json"
     assert json.loads(path.read_text())["schema"] == "harness.comparison/1"
     got = load_result(path, "comparison")
     assert got["schema"] == "harness.comparison/2"

@@ -23,7 +23,7 @@ from harness.paper_results import (FINDINGS_FILE, PREFIX_CASE, PREFIX_FILE, PREF
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER_DIR = ROOT / "reports" / "paper"
-CASES = ("paper_4000", "paper_yade_2000")
+CASES = ("paper_4000", "paper_yade_2000", "paper_dt_k1e4", "paper_dt_yade_1000")
 FIVE = ("solid_fraction", "coordination", "flatness_short", "flatness_long", "spectral_exponent",
         "diffusion_exponent")
 KEYS = ("observable", "engine", "against", "value", "expected", "status", "tolerance_value")
@@ -48,15 +48,22 @@ def test_committed_comparison_is_what_the_code_computes(case):
         f"cases/{case}.yaml changed since reports/paper/{case} was made: rerun harness compare"
     for engine, s in summaries.items():
         assert s["case_hash"] == loaded.hash and s["engine"] == engine
-    again = engine_checks(loaded, summaries) + paper_checks(loaded, summaries)
+    # engine checks use one steady window: the engines re-analysed from the later start have
+    # their values in comparison.json (steady_window.values); paper checks use the summaries
+    windowed = {e: dict(sm) for e, sm in summaries.items()}
+    for e, values in ((comparison.get("steady_window") or {}).get("values") or {}).items():
+        windowed[e]["observables"] = {**windowed[e]["observables"], **values}
+    again = engine_checks(loaded, windowed) + paper_checks(loaded, summaries)
     assert [{k: c.get(k) for k in KEYS} for c in again] == \
         [{k: c.get(k) for k in KEYS} for c in comparison["checks"]]
     assert comparison["n_failed"] == sum(c["status"] == "fail" for c in again)
 
 
 def test_paper_scale_run_reaches_the_papers_size_and_strain():
-    _, summaries = _committed("paper_4000")
+    """The run of record at the paper's size, strain and time step (1e-7 strain per step)."""
+    _, summaries = _committed("paper_dt_k1e4")
     s = summaries["reference"]
+    assert s["steps"] >= 2.0e7                      # "more than 2e7 steps were simulated"
     assert s["n_particles"] == 4000 and s["strain"] >= 2.0
     for name in FIVE:
         entry = s["observables"][name]

@@ -3,7 +3,8 @@
 # comparison.json. Runs: paper_dt_k1e4 (the paper's step, a strain of 1e-7 per step, N = 4000,
 # `harness compare cases/paper_dt_k1e4.yaml --out reports/paper`), paper_dt_yade_1000 (the same
 # line at N = 1000 on both engines, `harness compare cases/paper_dt_yade_1000.yaml --out
-# reports/paper`), and paper_4000 / paper_yade_2000 (I = 1e-3, 3.6e-7 per step, measured with the
+# reports/paper`), paper_4000 (I = 1e-3, 3.6e-7 per step, N = 4000, rerun with the current
+# observables, alpha on [one step, 1]) and paper_yade_2000 (I = 1e-3, N = 2000, measured with the
 # observables before bursts, the direct-sum spectrum and the fixed alpha window). Sweeps:
 # `harness sweep cases/sweeps/paper_friction.yaml` (the paper's line, N = 1000, mu varied),
 # cases/sweeps/quasistatic_limit.yaml and cases/sweeps/friction.yaml (I = 1e-3 and above).
@@ -24,8 +25,8 @@ coordination: >
 flatness_short: >
   flatness_short is the flatness of v_y at one time step, as the paper's Fig. 3 starts. On the
   paper's line it is 15 +- 3 (N = 4000; N = 1000: 15 +- 4 reference, 19 +- 7 YADE), three times
-  the paper's 5 and three times its value at I = 1e-3 (F_y 5.1 +- 1.4 at paper_4000): it grows
-  as the strain per step falls. The whole curve F_y(tau) from one step to tau = 1 (bursts below
+  the paper's 5 and twice its value at I = 1e-3 (6.7 +- 2.6 at paper_4000, plateau about 7 up
+  to tau = 4e-4): it grows as the strain per step falls. The whole curve F_y(tau) from one step to tau = 1 (bursts below
   one frame): flat near 15 up to tau = 2e-6, a maximum of about 21 near tau = 1e-4, then a fall
   through 5 at tau = 6e-3, 1 at 0.05 and 0.5 at 0.2 (N = 4000). It has the paper's shape, a
   non-Gaussian pdf at short windows relaxing to a Gaussian one, but its plateau is higher: the
@@ -44,8 +45,9 @@ spectral_exponent: >
   the paper's line. The paper calls E(k) independent of the window; here beta rises with it:
   0.53, 0.80, 1.39 for one step and tracer windows of 1e-3 and 0.1 along the flow (1.34 without
   the lowest mode; across the flow 0.65, 0.91, 1.59), N = 4000; 0.40, 0.65, 1.25 at N = 1000.
-  The paper's 1.24 is met by the windows near 0.1, not by one step. The values of paper_4000 and
-  paper_yade_2000 (0.96 to 1.02) came from the nearest-disc grid, which gives 0.24 on
+  The paper's 1.24 is met by the windows near 0.1, not by one step. At I = 1e-3 (paper_4000,
+  rerun) beta is 0.75, 0.94, 1.46 at the same windows. The values of paper_yade_2000 (0.96) and
+  the earlier paper_4000 (1.02) came from the nearest-disc grid, which gives 0.24 on
   uncorrelated velocities; their rise with N is withdrawn.
 diffusion_exponent: >
   alpha is fitted over the three decades of tau ending at 0.1 (fixed in the case before the run,
