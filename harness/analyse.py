@@ -15,18 +15,6 @@ from typing import Optional
 EXIT_OK, EXIT_BAD = 0, 2
 
 
-def _info(traj, path: Path):
-    from harness.engines import RunInfo
-
-    steps = int(traj.step[-1]) if traj.n_frames else 0
-    return RunInfo(engine=traj.engine, engine_version=traj.engine_version,
-                   n_particles=int(traj.n_particles), steps=steps,
-                   strain=float(traj.strain[-1]) if traj.n_frames else 0.0,
-                   wall_time_s=float(traj.attrs.get("wall_time_s", 0.0)),
-                   loop_time_s=float(traj.attrs.get("loop_time_s", 0.0)), trajectory=path,
-                   extra={"analysed_by": "harness analyse"})
-
-
 def analyse_file(trajectory: Path, case_path: Optional[str], out: Optional[Path],
                  force: bool = False) -> int:
     """CLI body: exit 0 written, 2 bad input (one line naming the file and the fix)."""
@@ -59,7 +47,9 @@ def analyse_file(trajectory: Path, case_path: Optional[str], out: Optional[Path]
             print(f"harness analyse: {trajectory}: {traj.n_frames} frame(s); the observables need "
                   "a run with frames (rerun the engine)", file=sys.stderr)
             return EXIT_BAD
-        info = _info(traj, trajectory)
+        from harness.engines import RunInfo
+
+        info = RunInfo.from_trajectory(traj, trajectory, {"analysed_by": "harness analyse"})
     from harness.bench import machine
 
     summary = build_summary(trajectory, loaded, info)

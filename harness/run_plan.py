@@ -114,6 +114,15 @@ class RunPlan:
                      if no in want and kind == "shear" and kind2 == "shear"
                      and step2 - step > self.burst_lags[-1])
 
+    def phase_at(self, step: int) -> PhasePlan:
+        """The phase that step number ``step`` (1-based count of steps done) belongs to."""
+        done = 0
+        for ph in self.phases:
+            if step <= done + ph.steps:
+                return ph
+            done += ph.steps
+        raise ValueError(f"step {step} is past the end of the plan")
+
     def frame_steps(self) -> FrameSchedule:
         """(global step, frame number, phase kind) of every frame, frame 0 first (a lazy
         sequence: its length and items are computed, never stored). The class is

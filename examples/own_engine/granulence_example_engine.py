@@ -49,20 +49,11 @@ def _start(req: RunRequest, plan):
     return init, Simulation(init, params, track_nonaffine=True)
 
 
-def _phase_of(plan, step: int):
-    done = 0
-    for ph in plan.phases:
-        if step <= done + ph.steps:
-            return ph
-        done += ph.steps
-    raise ValueError(f"step {step} is past the end of the plan")
-
-
 def _advance_to(sim, plan, target: int) -> None:
     """Your code: advance to global step ``target`` (within one phase: the plan's phase of
     that step says compaction, shear or free motion, damping, servo pressure, shear rate)."""
     if target > sim.step:
-        run_phase_steps(sim, _phase_of(plan, target), target - sim.step)
+        run_phase_steps(sim, plan.phase_at(target), target - sim.step)
 
 
 def run(req: RunRequest) -> RunInfo:

@@ -38,6 +38,18 @@ class RunInfo:
     trajectory: Path
     extra: dict = field(default_factory=dict)
 
+    @classmethod
+    def from_trajectory(cls, traj, path: Path, extra: Optional[dict] = None) -> "RunInfo":
+        """What a published trajectory says of its run: engine, version, size, the last frame's
+        step and strain, and the ``wall_time_s``/``loop_time_s`` attributes (0 when absent)."""
+        return cls(engine=traj.engine, engine_version=traj.engine_version,
+                   n_particles=int(traj.n_particles),
+                   steps=int(traj.step[-1]) if traj.n_frames else 0,
+                   strain=float(traj.strain[-1]) if traj.n_frames else 0.0,
+                   wall_time_s=float(traj.attrs.get("wall_time_s", 0.0)),
+                   loop_time_s=float(traj.attrs.get("loop_time_s", 0.0)), trajectory=Path(path),
+                   extra=dict(extra or {}))
+
     @property
     def ns_per_particle_step(self) -> float:
         return 1e9 * self.loop_time_s / max(1, self.n_particles * self.steps)

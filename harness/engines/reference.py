@@ -70,16 +70,6 @@ def run_phase_steps(sim, phase: PhasePlan, nsteps: int) -> None:
         sim.run(nsteps, mode=MODE_FIXED, damping=phase.damping)
 
 
-def _phase_at(plan: RunPlan, step: int) -> PhasePlan:
-    """The phase that step number ``step`` (1-based count of steps done) belongs to."""
-    done = 0
-    for ph in plan.phases:
-        if step <= done + ph.steps:
-            return ph
-        done += ph.steps
-    raise ValueError(f"step {step} is past the end of the plan")
-
-
 def _contacts(sim) -> ContactFrame:
     c = sim.contact_arrays()
     return ContactFrame(c["pairs"], c["image"], c["normal_force"], c["shear_force"])
@@ -97,7 +87,7 @@ def _burst(sim, plan: RunPlan, writer: TrajectoryWriter) -> None:
     inc = np.empty((len(plan.burst_lags), sim.n, 2))
     for k, m in enumerate(plan.burst_lags):
         target = origin + int(m)
-        run_phase_steps(sim, _phase_at(plan, target), target - sim.step)
+        run_phase_steps(sim, plan.phase_at(target), target - sim.step)
         inc[k] = sim.nonaffine - s0
     writer.write_burst(origin_step=origin, origin_time=t0, increments=inc)
 
@@ -249,7 +239,7 @@ def run_reference(loaded: LoadedCase, plan: RunPlan, initial_state: Path, run_di
             if frame_no - 1 in origins:
                 _burst(sim, plan, writer)
             if step > sim.step:
-                run_phase_steps(sim, _phase_at(plan, step), step - sim.step)
+                run_phase_steps(sim, plan.phase_at(step), step - sim.step)
             contacts = _contacts(sim) if frame_no % plan.contacts_every == 0 else None
             writer.write_frame(step=sim.step, time=sim.time, strain=sim.strain, phase=PHASES[kind],
                                contacts=contacts, **sim.frame())

@@ -164,7 +164,7 @@ def _command(install) -> list[str]:
     return [install.interpreter, str(LAUNCH), str(SHEAR)]
 
 
-def _published_run(traj_path: Path, loaded: LoadedCase, n_frames: int, state) -> Optional[RunInfo]:
+def _published_run(traj_path: Path, loaded: LoadedCase, n_frames: int) -> Optional[RunInfo]:
     """The RunInfo of a complete published trajectory of this case and scripts version (a crash
     after the publish, or a summary that failed), or None."""
     from harness.trajectory import Trajectory
@@ -177,11 +177,8 @@ def _published_run(traj_path: Path, loaded: LoadedCase, n_frames: int, state) ->
                   and t.engine == "yade" and t.engine_version.endswith(f"(scripts {scripts_hash()})"))
             if not ok:
                 return None
-            return RunInfo(engine="yade", engine_version=t.engine_version, n_particles=state.n,
-                           steps=int(t.step[-1]), strain=float(t.strain[-1]),
-                           wall_time_s=float(t.attrs.get("wall_time_s", 0.0)),
-                           loop_time_s=float(t.attrs["loop_time_s"]), trajectory=traj_path,
-                           extra={"reused": "published trajectory.h5 (harness run --resume)"})
+            return RunInfo.from_trajectory(
+                t, traj_path, {"reused": "published trajectory.h5 (harness run --resume)"})
     except Exception:  # unreadable: not reusable, the run is redone
         return None
 
@@ -225,7 +222,7 @@ def run_yade(loaded: LoadedCase, plan: RunPlan, initial_state: Path, run_dir: Pa
     schedule = run_plan.frame_steps()
     n_frames = len(schedule)
     if resume:
-        reused = _published_run(traj_path, loaded, n_frames, state)
+        reused = _published_run(traj_path, loaded, n_frames)
         if reused is not None:
             with open(log_path, "a", encoding="utf-8") as log:
                 print(f"resume: {traj_path.name} is complete; reusing it", file=log)
