@@ -47,8 +47,9 @@ from harness.stats import AUTO_BLOCKS, MIN_BLOCKS
 SCHEMA = SUMMARY_SCHEMA              # the model: harness.models.Summary
 #: Version of the analysis (the observables and their errors); a cached summary with another
 #: version is re-analysed from its trajectory (:func:`harness.compare.cached_summary`).
-ANALYSIS_VERSION = 3          # 2: errors from the measured correlation time (harness.stats);
+ANALYSIS_VERSION = 4          # 2: errors from the measured correlation time (harness.stats);
                               # 3: bursts, direct-sum spectrum, homogeneity (issue 12)
+                              # 4: homogeneity flags a band only when its lowest mode persists
 # The fixed analysis windows (not case settings: a new case field changes every case hash) live
 # with their observables: harness.observables.spectrum.SUMMARY_TAUS, .homogeneity.SUMMARY_WINDOW.
 ERRORS = {"method": AUTO_BLOCKS, "n_blocks": None, "min_blocks": MIN_BLOCKS,

@@ -12,8 +12,10 @@ import numpy as np
 import pytest
 
 from harness.observables import NonAffineDisplacement, VelocitySpectrum
+from harness.observables._fourier import binned_loglog_slope
 from harness.observables.spectrum import fourier_window
-from harness.observables.synthetic import jittered_packing, power_law_field, write_synthetic
+from harness.observables.synthetic import (jittered_packing, power_law_field,
+                                           power_law_line_spectra, write_synthetic)
 from harness.trajectory import Trajectory
 
 N, FRAMES = 2000, 30
@@ -67,10 +69,27 @@ def test_spectrum_recovers_the_exponent_on_disordered_discs(tmp_path, beta):
             assert abs(e.value - want) < 0.05, (variant, key)
             assert e.stderr < 0.03, (variant, key)
     if beta is not None:
-        # without the lowest mode: along x as tight; across y measured +0.03 to +0.09 (the
-        # linear binning of the sheared modes' k_y mixes the plateau of the test field in)
+        # Against the exact exponent of the test field's own line spectra, binned as the
+        # estimator bins them: every line, both fit ranges. Without the lowest mode the field's
+        # across-flow spectrum is not a pure power law (its |q| < 1 plateau enters the first
+        # bins through the sheared modes' k_y), so the nominal beta is not the answer there.
+        with Trajectory(path) as traj:
+            cells = np.asarray(traj.box[:]) / np.mean(2 * traj.radius)
+        ka, ea, kc, ec = power_law_line_spectra(cells, beta, vs.k_max)
+        assert ka == pytest.approx(vs.k_along) and kc == pytest.approx(vs.k_across)
+        for variant in ("with_lowest_mode", "without_lowest_mode"):
+            for key in keys:
+                k, e = (ka, ea) if key.startswith("along") else (kc, ec)
+                kmin = v[variant][key].extra["k_min"]
+                exact = binned_loglog_slope(k, e, kmin, vs.k_max, vs.bins_per_decade)[0]
+                e_ = v[variant][key]
+                print(f"  {variant} {key}: exact {exact:.3f}, measured {e_.value:.3f} +- {e_.stderr:.3f}")
+                # the lines' spectra (x and y averaged, the values reported) within 0.05; each
+                # component alone is one realization of the field: within 3 standard errors
+                tol = 0.05 if key in ("along", "across") else 3.0 * e_.stderr
+                assert abs(e_.value - exact) < tol, (variant, key)
+        # the x lines' spectrum is |k_x|^-beta exactly, with or without the lowest mode
         assert abs(v["without_lowest_mode"]["along"].value - want) < 0.05
-        assert abs(v["without_lowest_mode"]["across"].value - want) < 0.1
 
 
 def traj_l0(path):

@@ -35,6 +35,20 @@ paper's k^-1.24 spectrum) put more energy in low modes than this null; over wind
 window; the threshold is therefore a conservative test of "not homogeneous", and the profiles
 in the report show what was flagged.
 
+Persistence: a correlated homogeneous flow also puts most of the profile's energy in its
+lowest mode over a window (the committed paper runs: index 0.86 to 0.96 in every window), but
+there the fast layer wanders, while a band keeps its place. Each window is cut into ``parts``
+equal stretches of frames (10; at least 3, each at least one frame interval) and the phase
+``arg a_1`` of every part is tested with Rayleigh's test: ``R = |mean exp(i phi)|``, ``p`` the
+probability of an ``R`` this large for independent uniform phases (Zar's approximation). The
+mode *persists* when ``p < alpha / n_windows``.
+
+Flag: a window is flagged as localized (a shear band) when its index exceeds the threshold
+*and* its mode persists; a window whose index alone exceeds it has a box-scale mode that moves
+(``energetic`` but not ``persistent``), said in a note but not flagged. A window too short for 3
+parts is judged by its index alone (the conservative side) and says so. Also reported: ``R`` and
+``p`` over all the parts of the steady state (does the mode keep one place across windows?).
+
 Headline: the mean index over the windows, standard error the scatter over windows / sqrt(n)
 (windows are independent stretches of strain). "not computed: why" when there is no window.
 """
@@ -52,6 +66,15 @@ from harness.trajectory import Trajectory
 
 ALPHA = 0.01
 SUMMARY_WINDOW = 0.5        # strain per window of the summary's homogeneity check
+PARTS = 10                  # parts per window for the phase test of the lowest mode
+MIN_PARTS = 3
+
+
+def rayleigh_p(n: int, r: float) -> float:
+    """P(R >= r) for the mean resultant length R of n independent uniform phases (Zar 1999,
+    eq. 27.4; within 1e-3 of the exact law for n >= 5)."""
+    nr = n * r
+    return float(min(1.0, np.exp(np.sqrt(1 + 4 * n + 4 * (n * n - nr * nr)) - (1 + 2 * n))))
 
 
 def profile_modes(y: np.ndarray, u: np.ndarray, m_max: int) -> np.ndarray:
@@ -78,21 +101,28 @@ class Homogeneity(Observable):
     """Mean non-affine velocity profiles per strain window and the localization index.
 
     Parameters: ``window`` (strain per window), ``n_bins`` (profile bins; ``M = n_bins / 2``
-    modes), ``alpha`` (false-alarm probability of the whole run), ``nonaffine``, ``steady``.
+    modes), ``alpha`` (false-alarm probability of the whole run), ``nonaffine``, ``steady``,
+    ``parts`` (parts per window for the phase test).
     Results: ``windows`` [W, 2] (strain ranges), ``index`` [W], ``amplitude`` [W] (``2 |a_1|``,
     gdot D), ``variance_share`` [W], ``profiles_y`` [W, n_bins, 2] and ``profiles_x``
     [W, n_bins, 2] (gdot D), ``bin_centres`` (fraction of the cell height / length),
-    ``threshold``, ``flagged`` [W] bool, ``flagged_ranges`` (merged strain ranges),
+    ``threshold``, ``energetic`` [W] bool (index above it), ``phase_coherence`` and ``phase_p``
+    [W] (Rayleigh R and p of the lowest mode's phase over the parts), ``part_phases`` (per
+    window, the phases of its parts, rad), ``phase_coherence_all``, ``persistent`` [W] bool,
+    ``flagged`` [W] bool (energetic and persistent), ``flagged_ranges`` (merged strain ranges),
     ``localization`` (Estimate: mean index), ``reason``.
     """
 
     def __init__(self, window: float = 0.5, n_bins: int = 16, alpha: float = ALPHA,
-                 nonaffine: Any = None, steady: Any = None):
+                 nonaffine: Any = None, steady: Any = None, parts: int = PARTS):
         if n_bins < 4 or n_bins % 2:
             raise ValueError("n_bins must be even and >= 4")
         if not window > 0:
             raise ValueError("window must be > 0")
+        if parts < MIN_PARTS:
+            raise ValueError(f"parts must be >= {MIN_PARTS}")
         self.window, self.n_bins, self.alpha = float(window), int(n_bins), float(alpha)
+        self.parts = int(parts)
         self.nonaffine, self.steady = nonaffine, steady
 
     @classmethod
@@ -128,16 +158,36 @@ class Homogeneity(Observable):
         self._share = np.zeros(W)
         self._py = np.zeros((W, self.n_bins, 2))
         self._px = np.zeros((W, self.n_bins, 2))
+        self._R = np.full(W, np.nan)
+        self._p = np.full(W, np.nan)
+        self._nparts = np.zeros(W, np.int64)
+        self._phases: list[np.ndarray] = []
         ds = na.displacement
+
+        def heights(k: int) -> np.ndarray:
+            x = np.asarray(traj.position(k), dtype=np.float64) / d
+            return x @ np.linalg.inv(traj.box[k] / d).T
+
+        def lowest_mode(j0: int, j1: int) -> complex:
+            """a_1 of the mean u_x(y) over frames j0 -> j1 (heights at j0)."""
+            u = (ds[j1, :, 0] - ds[j0, :, 0]) / float(strain[j1] - strain[j0])
+            return complex(profile_modes(np.mod(heights(int(frames[j0]))[:, 1], 1.0), u, 1)[0])
+
         for w, i0 in enumerate(starts):
             i1 = int(np.argmin(np.abs(strain - (strain[i0] + self.window))))
             dt = float(strain[i1] - strain[i0])
             u = (ds[i1] - ds[i0]) / dt                       # gdot D
-            k = int(frames[i0])
-            x = np.asarray(traj.position(k), dtype=np.float64) / d
-            s = x @ np.linalg.inv(traj.box[k] / d).T
+            s = heights(int(frames[i0]))
             y, xf = np.mod(s[:, 1], 1.0), np.mod(s[:, 0], 1.0)
             a = profile_modes(y, u[:, 0], m_max)
+            n_p = min(self.parts, i1 - i0)
+            if n_p >= MIN_PARTS:
+                cuts = np.round(np.linspace(i0, i1, n_p + 1)).astype(np.int64)
+                ph = np.angle([lowest_mode(int(cuts[q]), int(cuts[q + 1])) for q in range(n_p)])
+                self._phases.append(ph)
+                self._R[w] = float(np.abs(np.mean(np.exp(1j * ph))))
+                self._p[w] = rayleigh_p(n_p, self._R[w])
+                self._nparts[w] = n_p
             p = np.abs(a) ** 2
             var = float(np.var(u[:, 0]))
             self._windows[w] = (strain[i0], strain[i1])
@@ -147,7 +197,11 @@ class Homogeneity(Observable):
             self._py[w] = binned_profile(y, u, self.n_bins)
             self._px[w] = binned_profile(xf, u, self.n_bins)
         self._threshold = threshold(m_max, W, self.alpha) if W else float("nan")
-        self._flagged = self._index > self._threshold if W else np.zeros(0, bool)
+        self._energetic = self._index > self._threshold if W else np.zeros(0, bool)
+        decided = self._nparts >= MIN_PARTS
+        # a window too short for the phase test is judged by its index alone
+        self._persistent = np.where(decided, self._p < self.alpha / max(1, W), True)
+        self._flagged = self._energetic & self._persistent
         return self._done()
 
     # -- results ---------------------------------------------------------------------------------
@@ -188,6 +242,40 @@ class Homogeneity(Observable):
         return self._flagged
 
     @result
+    def energetic(self) -> np.ndarray:
+        """[W] bool: the index alone exceeds the threshold."""
+        return self._energetic
+
+    @result
+    def persistent(self) -> np.ndarray:
+        """[W] bool: the lowest mode keeps its phase over the window (True where undecided)."""
+        return self._persistent
+
+    @result
+    def phase_coherence(self) -> np.ndarray:
+        """[W] Rayleigh R of the phases of a_1 over the window's parts (NaN: too few parts)."""
+        return self._R
+
+    @result
+    def phase_p(self) -> np.ndarray:
+        """[W] Rayleigh p of those phases (NaN: too few parts)."""
+        return self._p
+
+    @result
+    def part_phases(self) -> list[np.ndarray]:
+        """Per window with a phase test, the phase arg(a_1) of each part (rad)."""
+        return list(self._phases)
+
+    @result
+    def phase_coherence_all(self) -> tuple[Optional[float], Optional[float], int]:
+        """(R, p, number of parts) over all the parts of the steady state."""
+        if not self._phases:
+            return None, None, 0
+        ph = np.concatenate(self._phases)
+        r = float(np.abs(np.mean(np.exp(1j * ph))))
+        return r, rayleigh_p(ph.size, r), int(ph.size)
+
+    @result
     def flagged_ranges(self) -> list[list[float]]:
         out: list[list[float]] = []
         for (a, b), f in zip(self._windows, self._flagged):
@@ -217,18 +305,30 @@ class Homogeneity(Observable):
         """The ``homogeneity`` entry of ``summary.json`` (observables)."""
         est = self.localization
         d = est.to_dict()
+        r_all, p_all, n_all = self.phase_coherence_all
+
+        def num(v: float) -> Optional[float]:
+            return float(v) if np.isfinite(v) else None
+
         d.update({"flagged": bool(np.any(self._flagged)), "flagged_strain_ranges": self.flagged_ranges,
                   "threshold": self._threshold, "alpha": self.alpha, "window_strain": self.window,
                   "n_windows": int(self._index.size), "n_modes": self.n_bins // 2,
                   "null": "Beta(1, M-1): heights independent of the velocities (homogeneous)",
                   "definition": "share of the energy of the mean u_x(y) non-affine velocity profile "
                                 "in the lowest mode across the flow, per strain window",
+                  "flag": "index above the threshold and the lowest mode's phase persistent over "
+                          "the window (Rayleigh p < alpha / n_windows over its parts)",
+                  "n_parts": self.parts,
+                  "phase_coherence_all": {"R": r_all, "p": p_all, "n_parts": n_all},
                   "per_window": [{"strain": [float(a), float(b)], "index": float(i),
                                   "amplitude": float(am), "variance_share": float(sh),
-                                  "flagged": bool(f)}
-                                 for (a, b), i, am, sh, f in zip(self._windows, self._index,
-                                                                 self._amp, self._share,
-                                                                 self._flagged)]})
+                                  "energetic": bool(en), "phase_coherence": num(r),
+                                  "phase_p": num(pp), "n_parts": int(n_p),
+                                  "persistent": bool(pe), "flagged": bool(f)}
+                                 for (a, b), i, am, sh, en, r, pp, n_p, pe, f in zip(
+                                     self._windows, self._index, self._amp, self._share,
+                                     self._energetic, self._R, self._p, self._nparts,
+                                     self._persistent, self._flagged)]})
         return d
 
     def curve(self) -> dict:
@@ -238,7 +338,7 @@ class Homogeneity(Observable):
                "windows": [[float(a), float(b)] for a, b in self._windows],
                "u_x_of_y": self._py[:, :, 0], "u_y_of_y": self._py[:, :, 1],
                "u_x_of_x": self._px[:, :, 0], "u_y_of_x": self._px[:, :, 1],
-               "flagged": self._flagged}
+               "flagged": self._flagged, "energetic": self._energetic}
         if self._reason:
             out["reason"] = self._reason
         return out
@@ -247,8 +347,19 @@ class Homogeneity(Observable):
         notes = []
         if self.flagged_ranges:
             notes.append("homogeneity: the mean non-affine velocity profile u_x(y) is localized "
-                         "(index above the homogeneous-flow threshold) over strain "
+                         "(index above the homogeneous-flow threshold, lowest mode persistent) "
+                         "over strain "
                          + ", ".join(f"{lo:.3g}-{hi:.3g}" for lo, hi in self.flagged_ranges))
+        undecided = self._energetic & (self._nparts < MIN_PARTS)
+        if np.any(undecided):
+            notes.append("homogeneity: windows shorter than 3 frame intervals have no phase test "
+                         "and are judged by their index alone")
+        moving = self._energetic & ~self._flagged
+        if np.any(moving):
+            r = ", ".join(f"{a:.3g}-{b:.3g} (R = {rr:.2f})"
+                          for (a, b), rr in zip(self._windows[moving], self._R[moving]))
+            notes.append("homogeneity: a box-scale mode holds most of the u_x(y) profile's energy "
+                         "but its phase wanders (not a band; not flagged) over strain " + r)
         return SummaryPart(observables={"homogeneity": self.to_dict()},
                            curves={"homogeneity": self.curve()}, notes=notes)
 

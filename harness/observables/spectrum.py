@@ -56,8 +56,11 @@ Bias, measured and removed (``benchmarks/bench_observables.py`` prints it):
   less the leakage, ``P(G) + (V - sum_R P) / N``: uncorrelated velocities stay flat (beta = 0),
   a field band-limited to ``R`` gives its own spectrum. Measured (tests/test_spectrum.py,
   ``--spectrum-bias`` of the benchmark): |beta - beta_true| <= 0.03 for beta = 0, 1.0, 1.24 on
-  the paper's range ``[D/L, 0.5]``; without the lowest mode along x as good, across y up to
-  +0.09 (the linear k_y binning of the sheared modes).
+  the paper's range ``[D/L, 0.5]``. Without the lowest mode the test field itself departs from
+  the power law across the flow (its exact binned exponent, ``synthetic.power_law_line_spectra``,
+  is 1.02 and 1.264 for 1.0 and 1.24: the ``|q| < 1`` plateau of its sheared modes); against
+  that exact value the error is within 0.01 along x and +0.00 to +0.05 across y (mean +0.02,
+  five fields).
   The ``k_y`` of a mode is taken as ``j / c`` in the leakage model (the tilt offset of at most
   half a mode, ``phi``, is kept only in the across-flow binning).
 * Not removable: power beyond ``R`` (wavelengths below ~2 D, shorter than the disc spacing) folds

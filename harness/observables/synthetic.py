@@ -106,17 +106,11 @@ def contacts_from_pairs(pairs: np.ndarray) -> ContactFrame:
     return ContactFrame(p, np.zeros((m, 2), np.int32), np.zeros((m, 2)), np.zeros((m, 2)))
 
 
-def power_law_field(rng: np.random.Generator, x: np.ndarray, cell: np.ndarray, beta: float,
-                    k_max: float = 0.5, components: int = 2) -> np.ndarray:
-    """A Gaussian random field, periodic in the (sheared) cell, sampled at ``x``: [N, components].
-
-    Its modes are the window of :mod:`harness.observables.spectrum` (``|k_x| <= k_max``,
-    ``|k_y| <= My / c`` around ``k_y = 0``, ``My = floor(k_max c)``), with power
-    ``|n0|^-beta g(|q|) / Z(n0)`` (``q = k_y c``, ``g(q) = max(|q|, 1)^-beta``, ``Z`` the sum of
-    ``g`` over the row, so that the spectrum of the x lines is ``|k_x|^-beta`` exactly; the
-    ``n0 = 0`` row has weight 1). The y-line spectrum is then ``~ |k_y|^-beta`` (up to the
-    ``|q| < 1`` plateau). ``x`` and ``cell`` in the same length unit.
-    """
+def power_law_modes(cell: np.ndarray, beta: float, k_max: float = 0.5
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The modes of :func:`power_law_field` in this cell: ``(n0 [mx+1], r [mx+1], j [2my+1],
+    amp2 [mx+1, 2my+1])``, mode ``(n0, r(n0) + j)`` of the reciprocal lattice with expected
+    power ``amp2`` (``r = round(n0 tilt)``, ``mx = floor(k_max l0)``, ``my = floor(k_max c)``)."""
     l0, b = float(cell[0, 0]), float(cell[0, 1])
     c = abs(float(np.linalg.det(cell))) / l0
     mx, my = int(np.floor(k_max * l0 + 1e-9)), int(np.floor(k_max * c + 1e-9))
@@ -128,6 +122,22 @@ def power_law_field(rng: np.random.Generator, x: np.ndarray, cell: np.ndarray, b
     g = np.maximum(q, 1.0) ** -float(beta)
     amp2 = g / g.sum(axis=1, keepdims=True) * np.where(n0 > 0, np.maximum(n0, 1) ** -float(beta), 1.0)[:, None]
     amp2[0, my] = 0.0
+    return n0, r, j, amp2
+
+
+def power_law_field(rng: np.random.Generator, x: np.ndarray, cell: np.ndarray, beta: float,
+                    k_max: float = 0.5, components: int = 2) -> np.ndarray:
+    """A Gaussian random field, periodic in the (sheared) cell, sampled at ``x``: [N, components].
+
+    Its modes are the window of :mod:`harness.observables.spectrum` (``|k_x| <= k_max``,
+    ``|k_y| <= My / c`` around ``k_y = 0``, ``My = floor(k_max c)``), with power
+    ``|n0|^-beta g(|q|) / Z(n0)`` (``q = k_y c``, ``g(q) = max(|q|, 1)^-beta``, ``Z`` the sum of
+    ``g`` over the row, so that the spectrum of the x lines is ``|k_x|^-beta`` exactly; the
+    ``n0 = 0`` row has weight 1). The y-line spectrum is then ``~ |k_y|^-beta`` up to the
+    ``|q| < 1`` plateau; :func:`power_law_line_spectra` gives both exactly, binned as the
+    estimator bins them. ``x`` and ``cell`` in the same length unit.
+    """
+    n0, r, j, amp2 = power_law_modes(cell, beta, k_max)
     s = np.asarray(x, dtype=np.float64) @ np.linalg.inv(cell).T
     a = np.exp(2j * np.pi * (np.outer(s[:, 0], n0) + np.outer(s[:, 1], r)))       # [N, mx+1]
     bj = np.exp(2j * np.pi * np.outer(s[:, 1], j))                                 # [N, 2my+1]
@@ -136,6 +146,37 @@ def power_law_field(rng: np.random.Generator, x: np.ndarray, cell: np.ndarray, b
         coef = np.sqrt(amp2) * (rng.normal(size=amp2.shape) + 1j * rng.normal(size=amp2.shape))
         out[:, comp] = np.real(np.einsum("ia,ab,ib->i", a, coef, bj))
     return out
+
+
+def power_law_line_spectra(cells: np.ndarray, beta: float, k_max: float = 0.5
+                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The expected line spectra of :func:`power_law_field` over the frames ``cells`` [F,2,2],
+    on the bins of :class:`~harness.observables.spectrum.VelocitySpectrum`: ``(k_along,
+    E_along, k_across, E_across)`` (k in 1/length, E up to one constant factor shared by both).
+
+    The exact answer for the test field (its mode powers binned with the estimator's own
+    across-flow weights), so a test can tell the estimator's bias from the test field's
+    departure from a pure power law near the lowest modes.
+    """
+    from harness.observables._fourier import across_weights
+
+    e_along, e_across = 0.0, 0.0
+    for cell in np.asarray(cells, dtype=np.float64):
+        n0, _, j, amp2 = power_law_modes(cell, beta, k_max)
+        my = (j.size - 1) // 2
+        l0 = float(cell[0, 0])
+        c = abs(float(np.linalg.det(cell))) / l0
+        # the real field: power |coef|^2 / 4 at +G and -G; the n0 = 0 row holds j and -j
+        p = amp2.copy()
+        p[0] += amp2[0, ::-1]
+        jy = my + 2                                    # the estimator's window, as in _FieldSet
+        pw = np.zeros((n0.size, 2 * jy + 1))
+        pw[:, 2:2 + j.size] = p
+        w = across_weights(float(cell[0, 1]) / l0, n0.size - 1, jy, my + 1)[1:]
+        e_along = e_along + 2.0 * l0 * p[1:].sum(axis=1)
+        e_across = e_across + c * np.einsum("mab,ab->m", w, pw)
+    f = len(cells)
+    return np.arange(1, n0.size) / l0, e_along / f, np.arange(1, my + 1) / c, e_across / f
 
 
 def jittered_packing(rng: np.random.Generator, n: int, spacing: float = 1.08,

@@ -104,8 +104,12 @@ def fig_homogeneity(summaries: dict) -> Fig:
             "Per strain window: the mean non-affine velocity u_x of the discs (gdot D) in bins across "
             "the flow (y as a fraction of the cell height); solid: windows flagged as localized (the "
             "share of the profile's energy in its lowest mode above the threshold of a homogeneous "
-            "flow with the same N), dotted: not flagged. A homogeneous flow gives flat profiles at "
-            "the noise level; a shear band a sinusoid-like profile.")
+            "flow with the same N, and the mode's phase persistent over the window: Rayleigh test "
+            "over its parts), dashed: a strong lowest mode whose phase wanders (not a band), "
+            "dotted: neither. A homogeneous flow gives flat profiles at the noise level; a shear "
+            "band a sinusoid-like profile that keeps its place. The title gives R, the phase "
+            "coherence of the lowest mode over all parts of the steady state (1: fixed, ~0: "
+            "wandering).")
     engines = [e for e in summaries if _arr(_curve(summaries[e], "homogeneity"), "y") is not None]
     for e, s in summaries.items():
         if e not in engines:
@@ -122,15 +126,20 @@ def fig_homogeneity(summaries: dict) -> Fig:
         y = _arr(d, "y")
         prof = d.get("u_x_of_y") or []
         flags = d.get("flagged") or [False] * len(prof)
+        # summaries before the phase test have no "energetic": their flag was the index alone
+        strong = d.get("energetic") or flags
         wins = d.get("windows") or [[None, None]] * len(prof)
-        for j, (p, fl, w) in enumerate(zip(prof, flags, wins)):
+        for j, (p, fl, en, w) in enumerate(zip(prof, flags, strong, wins)):
             col = matplotlib_colour(j, len(prof))
-            ax.plot(np.array([np.nan if v is None else v for v in p], float), y, "-" if fl else ":",
-                    lw=1.6 if fl else 0.9, color=col, label=f"{fmt(w[0], 3)}–{fmt(w[1], 3)}")
+            ax.plot(np.array([np.nan if v is None else v for v in p], float), y,
+                    "-" if fl else ("--" if en else ":"), lw=1.6 if fl else 0.9, color=col,
+                    label=f"{fmt(w[0], 3)}–{fmt(w[1], 3)}")
         ax.axvline(0.0, color="0.6", lw=0.6)
         ax.set_xlabel(r"$\langle u_x \rangle$ $(\dot\gamma D)$")
         ax.set_ylabel("y / cell height")
-        ax.set_title(f"{_label(e)}: index {fmt_pm(h.get('value'), h.get('stderr'))}", fontsize=8)
+        r_all = (h.get("phase_coherence_all") or {}).get("R")
+        ax.set_title(f"{_label(e)}: index {fmt_pm(h.get('value'), h.get('stderr'))}"
+                     + (f", R = {fmt(r_all, 2)}" if r_all is not None else ""), fontsize=8)
         if len(prof) <= 12:
             ax.legend(fontsize=6, title="strain", title_fontsize=6)
         if h.get("value") is None and h.get("reason"):

@@ -199,8 +199,12 @@ def localization_warnings(summaries: dict) -> list[str]:
             ranges = ", ".join(f"{fmt(a, 3)}–{fmt(b, 3)}" for a, b in h.get("flagged_strain_ranges") or [])
             out.append(f"{_label(e)}: the flow is localized (a mean u_x(y) profile, a shear band) over "
                        f"strain {ranges}: the localization index exceeds the homogeneous-flow "
-                       f"threshold {fmt(h.get('threshold'), 3)}; observables over these strains are "
-                       f"not those of a homogeneous flow (see the homogeneity figure).")
+                       f"threshold {fmt(h.get('threshold'), 3)}"
+                       + (" and the lowest mode keeps its place over the window (phase test)"
+                          if "flag" in h else
+                          " (analysed before the phase test: a mode that wanders is flagged too)")
+                       + "; observables over these strains are not those of a homogeneous flow "
+                         "(see the homogeneity figure).")
     return out
 
 
