@@ -35,9 +35,12 @@ def _registered_engine(name: str) -> str:
     return name
 
 
+#: An engine name: lower case, digits and '_' (it names a directory and a case-file entry); the
+#: registry checks entry-point names against the same pattern.
+ENGINE_NAME_PATTERN = r"^[a-z][a-z0-9_]{0,31}$"
 #: An engine of the registry: 'reference', 'yade', or one registered through the entry point
 #: group granulence_harness.engines (docs/own_engine.md).
-EngineName = Annotated[str, Field(pattern=r"^[a-z][a-z0-9_]{0,31}$",
+EngineName = Annotated[str, Field(pattern=ENGINE_NAME_PATTERN,
                                   json_schema_extra={"examples": ["reference", "yade"]}),
                        AfterValidator(_registered_engine)]
 

@@ -113,3 +113,20 @@ def test_cli_run_reports_a_blow_up_in_one_line(tmp_path):
     assert "preparation" in lines[0] and "blow-up at step" in lines[0] and "overlap" in lines[0]
     assert "Traceback" not in run.stderr
     assert not (tmp_path / "out" / "blowup" / "reference" / "trajectory.h5").exists()
+
+
+def test_a_publish_is_reused_only_when_complete_and_of_this_version():
+    """The one rule both adapters' resumes use before reusing a published trajectory.h5."""
+    from types import SimpleNamespace
+
+    from harness.engines import is_complete_publish
+
+    loaded = SimpleNamespace(hash="h" * 64)
+    good = dict(case_hash="h" * 64, n_frames=12, attrs={"loop_time_s": 1.0}, engine="reference",
+                engine_version="reference 0.1.0+abc (exact)")
+    same = lambda v: v == "reference 0.1.0+abc (exact)"          # noqa: E731
+    assert is_complete_publish(SimpleNamespace(**good), loaded, 12, "reference", same)
+    for change in ({"case_hash": "x" * 64}, {"n_frames": 11}, {"attrs": {}},
+                   {"engine": "yade"}, {"engine_version": "reference 0.1.0+def (exact)"}):
+        assert not is_complete_publish(SimpleNamespace(**{**good, **change}), loaded, 12,
+                                       "reference", same), change

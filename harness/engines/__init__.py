@@ -55,6 +55,16 @@ class RunInfo:
         return 1e9 * self.loop_time_s / max(1, self.n_particles * self.steps)
 
 
+def is_complete_publish(traj, loaded: LoadedCase, n_frames: int, engine: str,
+                        version_ok) -> bool:
+    """Whether the published trajectory ``traj`` is a complete run of this case by this engine
+    at an acceptable version (``version_ok(engine_version) -> bool``): what a resume may reuse
+    instead of running again (a crash after the publish, or a summary that failed)."""
+    return bool(traj.case_hash == loaded.hash and traj.n_frames == n_frames
+                and "loop_time_s" in traj.attrs and traj.engine == engine
+                and version_ok(traj.engine_version))
+
+
 def run_directory(out: Path, case_name: str, engine: str) -> Path:
     return Path(out) / case_name / engine
 

@@ -27,7 +27,7 @@ from typing import Optional
 from harness import faults
 from harness.atomic import partial_path
 from harness.caseio import LoadedCase
-from harness.engines import EngineError, RunInfo
+from harness.engines import EngineError, RunInfo, is_complete_publish
 from harness.run_plan import PhasePlan, RunPlan
 from harness.trajectory import (PHASES, ContactFrame, Trajectory, TrajectoryFormatError,
                                 TrajectoryWriter, _fsync_dir)
@@ -156,15 +156,16 @@ def _resume_point(run_dir: Path, traj: Path, loaded: LoadedCase, writer_args: di
     return found
 
 
-def _published(traj: Path, loaded: LoadedCase, n_frames: int) -> Optional[Trajectory]:
-    """The published trajectory of this case if it is complete (a crash after the publish)."""
+def _published(traj: Path, loaded: LoadedCase, n_frames: int, version: str) -> Optional[Trajectory]:
+    """The published trajectory of this case if it is complete and from this engine version (a
+    crash after the publish)."""
     if not traj.exists():
         return None
     try:
         t = Trajectory(traj)
     except Exception:
         return None
-    if t.case_hash == loaded.hash and t.n_frames == n_frames and "loop_time_s" in t.attrs:
+    if is_complete_publish(t, loaded, n_frames, "reference", lambda v: v == version):
         return t
     t.close()
     return None
@@ -193,7 +194,7 @@ def run_reference(loaded: LoadedCase, plan: RunPlan, initial_state: Path, run_di
     sim = None
     point = None
     if resume:
-        done = _published(traj, loaded, len(schedule))
+        done = _published(traj, loaded, len(schedule), version)
         if done is not None:
             with done:
                 print(f"resume: {traj.name} is complete (step {int(done.step[-1])}); reusing it",

@@ -19,14 +19,16 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable, Mapping, Optional
 
+from harness.case import ENGINE_NAME_PATTERN
+
 if TYPE_CHECKING:  # pragma: no cover
     from harness.caseio import LoadedCase
     from harness.engines import RunInfo
     from harness.run_plan import RunPlan
 
 ENTRY_POINT_GROUP = "granulence_harness.engines"
-#: an engine name: lower case, digits and '_' (it names a directory and a case-file entry)
-NAME_PATTERN = re.compile(r"^[a-z][a-z0-9_]{0,31}$")
+#: an engine name (the case files' pattern: harness.case.ENGINE_NAME_PATTERN)
+NAME_PATTERN = re.compile(ENGINE_NAME_PATTERN)
 #: line styles and colours given to engines that name none (after the built-ins' two)
 _EXTRA_STYLES = (
     {"ls": "-.", "marker": "^", "c": ("#2e7d32", "#81c784"), "colour": "green"},

@@ -25,7 +25,7 @@ import numpy as np
 from harness import faults
 from harness.atomic import partial_path, write_text_atomic
 from harness.caseio import LoadedCase
-from harness.engines import EngineError, RunInfo
+from harness.engines import EngineError, RunInfo, is_complete_publish
 from harness.engines.yade_locate import YadeNotFound, find_yade
 from harness.run_plan import RunPlan
 from harness.trajectory import PHASES, ContactFrame, TrajectoryWriter
@@ -173,9 +173,8 @@ def _published_run(traj_path: Path, loaded: LoadedCase, n_frames: int) -> Option
         return None
     try:
         with Trajectory(traj_path) as t:
-            ok = (t.case_hash == loaded.hash and t.n_frames == n_frames and "loop_time_s" in t.attrs
-                  and t.engine == "yade" and t.engine_version.endswith(f"(scripts {scripts_hash()})"))
-            if not ok:
+            scripts = f"(scripts {scripts_hash()})"
+            if not is_complete_publish(t, loaded, n_frames, "yade", lambda v: v.endswith(scripts)):
                 return None
             return RunInfo.from_trajectory(
                 t, traj_path, {"reused": "published trajectory.h5 (harness run --resume)"})
