@@ -85,6 +85,10 @@ def _trajectory_matches(traj_path: Path, summary: dict) -> bool:
     return True
 
 
+#: How the notes of the analysis begin (a re-analysis replaces them; the run's own notes stay).
+ANALYSIS_NOTES = ("steady state:", "tracer velocities:", "pair dispersion:", "homogeneity:")
+
+
 def reanalyse_summary(loaded: LoadedCase, path: Path, summary: dict) -> dict:
     """A summary made by an older analysis, re-analysed from its trajectory (the run is kept:
     steps, timings and versions stay) and rewritten at ``path``."""
@@ -93,7 +97,7 @@ def reanalyse_summary(loaded: LoadedCase, path: Path, summary: dict) -> dict:
 
     with Trajectory(path.parent / "trajectory.h5") as traj:
         body = analyse_trajectory(traj, loaded.case.analysis)
-    notes = [n for n in summary.get("notes", []) if not n.startswith(("steady state:", "tracer velocities:", "pair dispersion:"))]
+    notes = [n for n in summary.get("notes", []) if not n.startswith(ANALYSIS_NOTES)]
     new = {**summary, **body}
     new["notes"] = body["notes"] + [n for n in notes if n not in body["notes"]]
     write_summary(path, new)

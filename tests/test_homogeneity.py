@@ -167,3 +167,33 @@ def test_warning_says_which_flag_a_summary_used():
     assert "analysed before the phase test" in w_old and "1–2" in w_old
     assert "keeps its place over the window (phase test)" in w_new
     assert localization_warnings({"reference": {"observables": {"homogeneity": {**new, "flagged": False}}}}) == []
+
+
+def test_reanalysis_replaces_the_old_homogeneity_notes(tmp_path):
+    """A summary of an older analysis is re-analysed from its trajectory: the analysis's notes
+    (homogeneity included) are replaced, the run's own notes kept."""
+    import json
+    from types import SimpleNamespace
+
+    from harness.case import Analysis
+    from harness.compare import reanalyse_summary
+    from harness.summary import ANALYSIS_VERSION, _clean, analyse_trajectory
+
+    run = tmp_path / "run"
+    run.mkdir()
+    traj = _file(run, 0.0)
+    traj.rename(run / "trajectory.h5")
+    analysis = Analysis(steady_state_strain=0.0, tau_max=0.5, n_tau=6)
+    with Trajectory(run / "trajectory.h5") as t:
+        body = analyse_trajectory(t, analysis)
+    old = _clean({"schema": "harness.summary/1", "case": "h", "engine": "reference",
+                  "engine_version": "test", "n_particles": N, "steps": 1000, "strain": 2.0,
+                  "wall_time_s": 1.0, "ns_per_particle_step": 1.0, **body})
+    old["analysis"]["version"] = ANALYSIS_VERSION - 1
+    old["notes"] = ["homogeneity: localized over strain 0-2 (an older analysis)", "run: kept"]
+    (run / "summary.json").write_text(json.dumps(old))
+    new = reanalyse_summary(SimpleNamespace(case=SimpleNamespace(analysis=analysis)),
+                            run / "summary.json", old)
+    assert new["analysis"]["version"] == ANALYSIS_VERSION
+    assert "run: kept" in new["notes"]
+    assert not any("an older analysis" in n for n in new["notes"])
