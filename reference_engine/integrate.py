@@ -10,6 +10,10 @@ With Lp the velocity gradient of the previous step and L the one set this step:
     al  = tau/I ; al *= 1 - lam sgn(al (w + dt/2 al)) ; w += dt al
     v  += (L - Lp) x ;  x += v dt ;  w += -(dL_xy - dL_yx)/2
 
+Without rotation (``rotating`` false: frictionless discs, or ``material.rotation: false``) the
+torque is not integrated: ``w`` changes only by the mean-field spin kick of the last line, so every
+disc keeps the spin of the imposed flow (-L_xy/2 once sheared) and no rotational fluctuation.
+
 :func:`newton_update` is a plain Python function compiled by :mod:`reference_engine.kernels`
 (serial or threaded, exact or fastmath). The per-step non-affine displacement is ``dt (v - L x_n)`` with the velocity after the update:
 the part of x_{n+1} - x_n that the affine map (I + dt L) of this step does not explain.
@@ -34,7 +38,7 @@ def sgn(x):
 
 
 def newton_update(n, pos, vel, omega, force, torque, mass, inertia, lp00, lp01, lp10, lp11,
-                  l00, l01, l10, l11, d_omega, dt, lam, nonaffine, vfluct, damped, frictional,
+                  l00, l01, l10, l11, d_omega, dt, lam, nonaffine, vfluct, damped, rotating,
                   track_nonaffine, xref, a00, a01, a10, a11, thr2, row_ptr, jinc_ptr, jinc, out_f,
                   out_t, nchunks):
     """Advance every body by one step; returns (how many have a non-finite new state, how many
@@ -50,9 +54,10 @@ def newton_update(n, pos, vel, omega, force, torque, mass, inertia, lp00, lp01, 
     each thread gathers its chunk of bodies in a loop of its own and then updates them (one
     loop over gather and update measured 2x slower: it does not vectorise).
     The flags are compile-time (``literally``): with run-time flags the loop measured 2x slower.
+    ``rotating``: the torques are gathered and integrated (frictional discs with rotation on).
     """
     literally(damped)
-    literally(frictional)
+    literally(rotating)
     literally(track_nonaffine)
     nbad = 0
     nfar = 0
@@ -74,12 +79,12 @@ def newton_update(n, pos, vel, omega, force, torque, mass, inertia, lp00, lp01, 
                     s = jinc[e]
                     fx -= out_f[2 * s]
                     fy -= out_f[2 * s + 1]
-                    if frictional:
+                    if rotating:
                         t += out_t[2 * s + 1]
                 for s in range(row_ptr[k], row_ptr[k + 1]):
                     fx += out_f[2 * s]
                     fy += out_f[2 * s + 1]
-                    if frictional:
+                    if rotating:
                         t += out_t[2 * s]
                 force[2 * k] = fx
                 force[2 * k + 1] = fy
@@ -105,7 +110,7 @@ def newton_update(n, pos, vel, omega, force, torque, mass, inertia, lp00, lp01, 
             vx = vx + dt * ax
             vy = vy + dt * ay
             w = omega[k]
-            if frictional:
+            if rotating:
                 al = t / inertia[k]
                 if damped:
                     al = al * (1.0 - lam * sgn(al * (w + half * al)))

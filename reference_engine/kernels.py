@@ -5,8 +5,9 @@ candidate pair with the stress sums; servo; dynamics-neutral flip; per-body forc
 flavours) and Newton, which also takes the next step's list check.
 
 Variants are compile-time specialisations (``numba.literally``), never branches in the inner
-loop: ``frictional`` (tangential history and rotation), ``damped`` (Cundall damping), ``mode``
-(fixed L, isotropic servo, shear servo) and ``track_nonaffine``. The arithmetic flavour is a
+loop: ``frictional`` (tangential history), ``rotating`` (torques integrated: frictional with the
+rotation on), ``damped`` (Cundall damping), ``mode`` (fixed L, isotropic servo, shear servo) and
+``track_nonaffine``. The arithmetic flavour is a
 separate compiled function each: exact (as YADE: no fastmath, no FMA) or fast (fastmath), serial
 or threaded. The loops are plain Python functions (contact.pair_forces, integrate.newton_update)
 compiled four ways with the driver (see :func:`_flavour`).
@@ -177,7 +178,7 @@ def _d_omega(cell):
 def _advance(nsteps, nchunks, pos, vel, omega, force, torque, mass, inertia, radius, nonaffine,
              vfluct, cell, lst_i, lst_j, lst_c, act, nold, fs, knks, out_f, out_t, out_fn, out_s,
              alt_i, alt_j, alt_c, alt_act, alt_nold, alt_fs, alt_knks, row_ptr, jinc_ptr, jinc,
-             xref, iv, fv, mode, frictional, damped, track_nonaffine):
+             xref, iv, fv, mode, frictional, damped, track_nonaffine, rotating):
     """Run ``nsteps`` steps. Returns a STATUS_* code; iv[I_STATUS_STEP] is the failing step.
     ``nchunks``: the threaded loops' work split, one chunk per thread (unused when serial).
 
@@ -191,6 +192,7 @@ def _advance(nsteps, nchunks, pos, vel, omega, force, torque, mass, inertia, rad
     literally(frictional)
     literally(damped)
     literally(track_nonaffine)
+    literally(rotating)
     n = pos.shape[0]
     dt = fv[F_DT]
     # flat views (x at 2k, y at 2k + 1) for the Newton loop, see integrate.newton_update
@@ -228,7 +230,7 @@ def _advance(nsteps, nchunks, pos, vel, omega, force, torque, mass, inertia, rad
         nonfinite, beyond = NEWTON_UPDATE(n, pos1, vel1, omega, force1, torque, mass, inertia,
                                           Lp[0, 0], Lp[0, 1], Lp[1, 0], Lp[1, 1], Ln[0, 0], Ln[0, 1],
                                           Ln[1, 0], Ln[1, 1], _d_omega(cell), dt, fv[F_LAMBDA],
-                                          nonaffine1, vfluct1, damped, frictional, track_nonaffine,
+                                          nonaffine1, vfluct1, damped, rotating, track_nonaffine,
                                           xref1, a00, a01, a10, a11, thr * thr, row_ptr,
                                           jinc_ptr, jinc, out_f1, out_t1, nchunks)
         _step_end(cell, iv, fv)
@@ -295,7 +297,7 @@ _ENTRIES: dict = {}
 
 
 def entry_point(variant: str, threaded: bool, arrays: tuple, mode: int, frictional: bool,
-                damped: bool, track_nonaffine: bool):
+                damped: bool, track_nonaffine: bool, rotating: bool):
     """The compiled specialisation for these flags, called directly.
 
     Calling the dispatcher with plain Python flags would redo type inference on every call
@@ -307,11 +309,11 @@ def entry_point(variant: str, threaded: bool, arrays: tuple, mode: int, friction
 
     fn = FLAVOURS[(variant, threaded)]
     key = (variant, threaded, tuple(nb.typeof(a) for a in arrays), mode, frictional, damped,
-           track_nonaffine)
+           track_nonaffine, rotating)
     ep = _ENTRIES.get(key)
     if ep is None:
         sig = key[2] + (nt.literal(int(mode)), nt.literal(bool(frictional)), nt.literal(bool(damped)),
-                        nt.literal(bool(track_nonaffine)))
+                        nt.literal(bool(track_nonaffine)), nt.literal(bool(rotating)))
         ep = fn.compile(sig)
         _ENTRIES[key] = ep
     return ep

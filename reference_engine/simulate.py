@@ -54,6 +54,7 @@ class EngineParams:
     variant: str = "exact"     # 'exact' (YADE's arithmetic) or 'fast' (fastmath)
     threads: int = 1
     energy_jump: float = 1e4   # blow-up when the fluctuating kinetic energy grows this much in a chunk
+    rotation: bool = True      # False: torques not integrated, discs keep the mean-field spin
 
     @property
     def tan_friction(self) -> float:
@@ -62,6 +63,12 @@ class EngineParams:
     @property
     def frictional(self) -> bool:
         return self.friction_angle > 0.0
+
+    @property
+    def rotating(self) -> bool:
+        """Torques are integrated: frictional discs (a frictionless disc feels none) with the
+        rotation on."""
+        return self.frictional and self.rotation
 
 
 class Simulation:
@@ -205,7 +212,8 @@ class Simulation:
                       self.out_s, self.alt_i, self.alt_j, self.alt_c, self.alt_act, self.alt_nold,
                       self.alt_fs, self.alt_knks, self.row_ptr, self.jinc_ptr, self.jinc,
                       self.xref, self.iv, fv)
-            flags = (int(mode), bool(p.frictional), bool(damping > 0.0), self.track_nonaffine)
+            flags = (int(mode), bool(p.frictional), bool(damping > 0.0), self.track_nonaffine,
+                     bool(p.rotating))
             fn = K.entry_point(p.variant, p.threads > 1, arrays, *flags)
             t0 = time.perf_counter()
             status = fn(*arrays, *flags)
