@@ -87,11 +87,12 @@ def _memory_bytes(sim) -> int:
 
 def time_reference(n: int, *, variant: str = "exact", threads: int = 1, steps: int = 2000,
                    repeats: int = 3, mode: str = "servo", frictional: bool = True,
-                   damping: float = 0.0, track: bool = True) -> dict:
+                   damping: float = 0.0, track: bool = True, rotation: bool = True) -> dict:
     """Median ns per particle-step of the reference engine in steady shear."""
     from reference_engine.simulate import MODE_FIXED, MODE_SHEAR, Simulation
 
-    p = engine_params(variant=variant, threads=threads, friction_angle=math.atan(MU) if frictional else 0.0)
+    p = engine_params(variant=variant, threads=threads, friction_angle=math.atan(MU) if frictional else 0.0,
+                      rotation=rotation)
     sim = Simulation(sheared_packing(n), p, track_nonaffine=track)
 
     def chunk(k):
@@ -110,7 +111,8 @@ def time_reference(n: int, *, variant: str = "exact", threads: int = 1, steps: i
         times.append(time.perf_counter() - t0)
     ns = 1e9 * statistics.median(times) / (steps * n)
     return {"engine": "reference", "n": n, "variant": variant, "threads": threads, "mode": mode,
-            "frictional": frictional, "damping": damping, "track_nonaffine": track, "steps": steps,
+            "frictional": frictional, "rotation": rotation, "damping": damping,
+            "track_nonaffine": track, "steps": steps,
             "ns_per_particle_step": ns, "spread": (max(times) - min(times)) / statistics.median(times),
             "contacts_per_particle": sim.n_contacts / n, "memory_bytes_per_particle": _memory_bytes(sim) / n}
 
@@ -166,6 +168,7 @@ VARIANTS = [
     ("no non-affine tracking", {"track": False}),
     ("fixed volume (no servo)", {"mode": "fixed"}),
     ("damping 0.2 (Cundall)", {"damping": 0.2}),
+    ("no rotation (friction, torques not integrated)", {"rotation": False}),
     ("frictionless (no tangential history, no rotation)", {"frictional": False}),
 ]
 

@@ -158,6 +158,12 @@ class Material(_Model):
     friction_angle: Optional[float] = Field(
         None, ge=0, lt=math.pi / 2, allow_inf_nan=False,
         description="Friction angle phi [rad]; give this or friction_coefficient.")
+    rotation: bool = Field(
+        True, description="Discs rotate (the torques of the tangential forces are integrated). "
+                          "false drops the rotational degree of freedom: every disc keeps the "
+                          "mean-field spin of the imposed flow (-L_xy/2 once sheared), i.e. no "
+                          "rotational fluctuation. Changes the physics; reference engine only, "
+                          "and only with friction (a frictionless disc feels no torque).")
 
     @property
     def friction_angle_rad(self) -> float:
@@ -256,7 +262,8 @@ class Numerics(_Model):
     dt_factor: float = Field(
         gt=0, allow_inf_nan=False,
         description="dt = dt_factor * sqrt(m_min/kn_max) [-]; must stay below the leapfrog bound "
-                    "(sqrt(2) normal mode; sqrt(2/(3*poisson)) with friction, rotation included).")
+                    "(sqrt(2) normal mode; sqrt(2/(3*poisson)) with friction, rotation included; "
+                    "sqrt(2) with friction and material.rotation false).")
     strain_per_step: Optional[float] = Field(
         None, gt=0, le=1e-2, allow_inf_nan=False,
         description="Shear strain per time step gdot*dt [-] (the paper's 1e-7). dt is fixed by "
@@ -414,11 +421,13 @@ def dt_factor_bound(material: Material) -> float:
 
     Normal mode of two equal discs: omega^2 = 2 kn/m, so dt < 2/omega = sqrt(2) sqrt(m/kn).
     With friction the tangential mode of two rolling discs (1/m_eff = 2/m + 2 r^2/I = 6/m)
-    has omega^2 = 6 ks/m = 6 poisson kn/m, giving sqrt(2/(3 poisson)).
+    has omega^2 = 6 ks/m = 6 poisson kn/m, giving sqrt(2/(3 poisson)). Without rotation
+    (``material.rotation: false``) the tangential mode has 1/m_eff = 2/m, omega^2 = 2 poisson
+    kn/m <= 2 kn/m (poisson <= 1): the normal bound sqrt(2) holds.
     """
     stiffest = 2.0
     if material.friction_angle_rad > 0.0:
-        stiffest = max(stiffest, 6.0 * material.poisson)
+        stiffest = max(stiffest, (6.0 if material.rotation else 2.0) * material.poisson)
     return 2.0 / math.sqrt(stiffest)
 
 

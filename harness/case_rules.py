@@ -59,6 +59,16 @@ def cross_field_problems(case: Case) -> list[tuple[tuple, str]]:
         out.append((("protocol",), "a generated packing needs protocol.preparation (compaction to P0)"))
     if isinstance(p, ExplicitPacking) and pr.preparation is not None:
         out.append((("protocol", "preparation"), "an explicit scene is used as given; remove preparation"))
+    if not m.rotation:
+        if m.friction_angle_rad == 0.0:
+            out.append((("material", "rotation"),
+                        "has no effect without friction (a frictionless disc feels no torque); "
+                        "remove it or give a friction coefficient > 0"))
+        others = [e for e in case.engines if e != "reference"]
+        if others:
+            out.append((("material", "rotation"),
+                        f"false is implemented by the reference engine only; drop "
+                        f"{', '.join(others)} from engines"))
     if "yade" in case.engines and m.poisson == 0.0:
         out.append((("material", "poisson"),
                     "YADE computes ks = 2 ksa ksb/(ksa + ksb) = 0/0 = NaN when poisson is 0; "
@@ -89,7 +99,8 @@ def cross_field_problems(case: Case) -> list[tuple[tuple, str]]:
     bound = dt_factor_bound(m)
     if nu.dt_factor >= bound:
         out.append((("numerics", "dt_factor"),
-                    f"must be < {bound:.4f}, the leapfrog stability bound for poisson={m.poisson:g} "
+                    f"must be < {bound:.4f}, the leapfrog stability bound for poisson={m.poisson:g}"
+                    f"{'' if m.rotation else ' without rotation'} "
                     f"(found {nu.dt_factor:g}); typical values are 0.05-0.3"))
 
     o = nu.output

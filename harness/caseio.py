@@ -91,6 +91,7 @@ HASH_NEUTRAL_DEFAULTS: dict[tuple[str, ...], object] = {
     ("numerics", "strain_per_step"): None,
     ("numerics", "output", "bursts_every"): 10,
     ("analysis", "pdf_taus"): [1e-3, 1e-1],
+    ("material", "rotation"): True,
 }
 
 

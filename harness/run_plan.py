@@ -60,6 +60,7 @@ class MaterialPlan:
     young: float
     poisson: float
     friction_angle: float  # [rad]; tan() of it is YADE's tangensOfFrictionAngle
+    rotation: bool = True  # False: torques not integrated (harness.case.Material.rotation)
 
 
 @dataclass(frozen=True)
@@ -207,7 +208,7 @@ def make_plan(case: Case, case_hash: str) -> RunPlan:
     plan = RunPlan(
         case=case.name, case_hash=case_hash, dt=dt,
         material=MaterialPlan(float(m.density), float(m.thickness), float(m.young),
-                              float(m.poisson), m.friction_angle_rad),
+                              float(m.poisson), m.friction_angle_rad, bool(m.rotation)),
         phases=tuple(phases), contacts_every=int(out.contacts_every),
         skin=float(nu.skin) * mean_diameter(case), verlet_dist=verlet,
         lz=3.0 * (2.0 * r_max + 2.0 * verlet), threads=int(nu.threads), variant=nu.variant,
@@ -219,8 +220,13 @@ def make_plan(case: Case, case_hash: str) -> RunPlan:
 
 def preparation_key(case: Case) -> dict:
     """What the initial state depends on (a generated packing's preparation or an explicit scene)."""
+    material = case.material.model_dump(mode="json")
+    if material.get("rotation") is True:
+        # a later-added field at its default (harness.caseio.HASH_NEUTRAL_DEFAULTS): existing
+        # cases keep the key, and so the initial state, they had
+        del material["rotation"]
     d = {"packing": case.packing.model_dump(mode="json"),
-         "material": case.material.model_dump(mode="json"),
+         "material": material,
          "dt": time_step(case), "skin": case.numerics.skin}
     if isinstance(case.packing, GeneratedPacking):
         d["pressure"] = case.protocol.pressure

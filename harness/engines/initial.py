@@ -32,7 +32,8 @@ def engine_params_for(loaded: LoadedCase, *, variant: str = "exact", threads: in
     plan = make_plan(loaded.case, loaded.hash)
     m = plan.material
     return EngineParams(dt=plan.dt, young=m.young, poisson=m.poisson, friction_angle=m.friction_angle,
-                        lz=plan.lz, skin=plan.skin, variant=variant, threads=threads)
+                        rotation=m.rotation, lz=plan.lz, skin=plan.skin, variant=variant,
+                        threads=threads)
 
 
 def build_initial_state(loaded: LoadedCase, *, quiet: bool = False):

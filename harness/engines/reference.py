@@ -48,7 +48,8 @@ def _params(plan: RunPlan):
 
     m = plan.material
     return EngineParams(dt=plan.dt, young=m.young, poisson=m.poisson, friction_angle=m.friction_angle,
-                        lz=plan.lz, skin=plan.skin, variant=plan.variant, threads=plan.threads)
+                        rotation=m.rotation, lz=plan.lz, skin=plan.skin, variant=plan.variant,
+                        threads=plan.threads)
 
 
 def run_phase_steps(sim, phase: PhasePlan, nsteps: int) -> None:

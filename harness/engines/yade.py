@@ -200,6 +200,10 @@ def run_yade(loaded: LoadedCase, plan: RunPlan, initial_state: Path, run_dir: Pa
     ``resume``: a complete published trajectory of this case and scripts version is reused, and
     the frames of a finished YADE run of the same plan whose conversion did not end (a crash, a
     killed harness) are converted without running YADE again."""
+    if not plan.material.rotation:
+        # the scripts integrate every disc's spin; blocking it is not implemented there
+        raise EngineError(f"case {loaded.case.name}: material.rotation: false is implemented by "
+                          "the reference engine only; run it with --engines reference")
     try:
         install = find_yade()
     except YadeNotFound as exc:
