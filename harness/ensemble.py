@@ -82,6 +82,32 @@ def welch(a: list[float], b: list[float], level: float, floor: float = 0.0) -> d
             "passed": abs(diff) <= tol}
 
 
+PAIRED = ("paired difference over the common seeds: mean of d_s = a_s - b_s, standard error "
+          "sd(d)/sqrt(K), resolved when |mean| > t_(1-{level:g}/2, K-1) x se")
+
+
+def paired(a: dict, b: dict, level: float) -> Optional[dict]:
+    """The difference of two settings run on the same packings (seed -> value each): the mean of
+    the per-seed differences and its between-seed standard error ``sd(d)/sqrt(K)``, K - 1 degrees
+    of freedom. Pairing removes what a packing gives both settings alike (its drawn
+    polydispersity); for unrelated packings it is still an honest, if wider, estimate. ``resolved``
+    (the difference is larger than its noise) when ``|mean| > t_{1-level/2, K-1} se``; a zero
+    difference with zero spread (the same bits) is not resolved. None below 2 common seeds."""
+    from scipy.stats import t as student
+
+    common = sorted(set(a) & set(b))
+    if len(common) < 2:
+        return None
+    d = np.array([float(a[s]) - float(b[s]) for s in common])
+    k = d.size
+    mean = float(d.mean())
+    se = float(np.std(d, ddof=1)) / math.sqrt(k)
+    t_crit = float(student.ppf(1.0 - level / 2.0, k - 1))
+    p = float(2.0 * student.sf(abs(mean) / se, k - 1)) if se > 0 else (1.0 if mean == 0 else 0.0)
+    return {"difference": mean, "stderr_difference": se, "dof": float(k - 1), "t_crit": t_crit,
+            "p_value": p, "n_pairs": k, "seeds": common, "resolved": abs(mean) > t_crit * se}
+
+
 def _series(per_seed: list[dict], engine: str, observable: str) -> tuple[list, list, list]:
     """(seeds, values, claimed stderrs) of one engine's computed per-seed values."""
     seeds, vals, ses = [], [], []
