@@ -3,7 +3,8 @@
 * ``summary.json``    (``harness.summary/1``):    :class:`Summary`, kind ``"summary"``;
 * ``comparison.json`` (``harness.comparison/2``): :class:`Comparison`, each check a :class:`Check`
   with its :class:`CheckStatus`, kind ``"comparison"``;
-* ``sweep.json``      (``harness.sweep/1``):      :class:`Sweep`, kind ``"sweep"``;
+* ``sweep.json``      (``harness.sweep/2``):      :class:`Sweep`, kind ``"sweep"``
+  (:mod:`harness.sweep_models`; version 1 files migrate in memory);
 * ``bench.json``      (``harness.bench/1``):      :class:`Bench`, kind ``"bench"``.
 
 The stable top level of each file is modelled strictly (required keys, JSON types, no unknown
@@ -15,7 +16,9 @@ infinities into null (``harness.summary._clean``).
 Versioning: each model has its current schema string (``SCHEMA``) and the older ones it still
 reads (``OLDER``); a file of an older schema is turned into the current one in memory by the
 model's :meth:`ResultModel.migrate` (the file on disk is not rewritten). A version changes when
-the format does: summary, sweep and bench are at version 1; comparison is at version 2 since
+the format does: summary and bench are at version 1; sweep is at version 2 since its settings
+run over an ensemble of packings with paired differences, statuses and the compute (version 1
+files migrate by their schema string alone: every field added is optional); comparison is at version 2 since
 engine checks pair any registered engines (``against`` is any engine name, one check per pair
 of the first engine with each other one; version 1 had only reference against yade, a special
 case of it, so a version-1 file migrates by its schema string alone); :class:`Bench` also reads
@@ -35,76 +38,20 @@ from enum import Enum
 from pathlib import Path
 from typing import Any, ClassVar, Literal, Optional, Union
 
-from pydantic import (BaseModel, ConfigDict, Field, ValidationError, ValidationInfo,
-                      field_validator, model_validator)
+from pydantic import Field, ValidationError, ValidationInfo, field_validator
+
+from harness.models_base import (Num, ResultFileError, ResultModel, Scalar,  # noqa: F401
+                                 ValueStderr, _Loose, _Strict)
+# the sweep file's models (harness.sweep/2) have a module of their own
+from harness.sweep_models import (SWEEP_SCHEMA, Cheapest, FrontRow, PointRef,  # noqa: F401
+                                  Recommendation, Sweep, SweepAnalysis, SweepPoint)
 
 SUMMARY_SCHEMA = "harness.summary/1"
 COMPARISON_SCHEMA = "harness.comparison/2"
-SWEEP_SCHEMA = "harness.sweep/1"
 BENCH_SCHEMA = "harness.bench/1"
-
-#: a number of a result file: None where it could not be computed (NaN is written as null)
-Num = Optional[float]
-#: a case setting of a sweep axis (``protocol.shear.inertial_number: 0.01``, ``engine: yade``)
-Scalar = Union[bool, int, float, str]
-
-
-class ResultFileError(ValueError):
-    """A result file that cannot be read as its model: unknown schema, bad JSON or a field that
-    does not validate. ``str()`` is one line: file, schema, first failing field, fix."""
-
-    def __init__(self, source: str, kind: str, schema: Any, field: str, problem: str, fix: str):
-        self.source, self.kind, self.schema, self.field = str(source), kind, schema, field
-        self.problem, self.fix = " ".join(str(problem).split()), fix
-        super().__init__(f"{self.source}: {kind} file, schema {schema!r}: {field}: {self.problem}; "
-                         f"fix: {fix}")
-
-
-class _Strict(BaseModel):
-    """A fixed structure: every key known, JSON types exact (an int is accepted for a float,
-    nothing else is converted: ``"5"`` is not a number, ``1`` is not ``true``)."""
-
-    model_config = ConfigDict(strict=True, extra="forbid", populate_by_name=True)
-
-
-class _Loose(BaseModel):
-    """An observable-specific structure: the keys named here are typed, any other is kept."""
-
-    model_config = ConfigDict(strict=True, extra="allow", populate_by_name=True)
-
-
-class ResultModel(_Strict):
-    """Base of the file models: the schema string, older ones read, and their migration."""
-
-    KIND: ClassVar[str] = ""
-    SCHEMA: ClassVar[str] = ""
-    #: older schema strings this model reads (each migrated by :meth:`migrate`); ``None`` stands
-    #: for a file without a schema string
-    OLDER: ClassVar[tuple] = ()
-    #: how to make the file again, with ``{case}``, ``{engine}``, ``{name}``, ``{path}`` filled in
-    FIX: ClassVar[str] = ""
-
-    @classmethod
-    def migrate(cls, data: Any) -> dict:
-        """The data of an older schema (one in ``OLDER``) as data of the current ``SCHEMA``, in
-        memory. The base has no older schema: nothing to migrate."""
-        return data
-
-    @classmethod
-    def fix(cls, data: Any, source: str) -> str:
-        d = data if isinstance(data, dict) else {}
-        return cls.FIX.format(case=d.get("case") or "CASE", engine=d.get("engine") or "ENGINE",
-                              name=d.get("name") or "NAME", path=source)
 
 
 # ------------------------------------------------------------------------------- shared parts
-class ValueStderr(_Strict):
-    """One estimate reduced to its value and standard error (same unit as the observable)."""
-
-    value: Num
-    stderr: Num
-
-
 class Machine(_Strict):
     """Where a run or a bench was made (``harness.bench.machine``)."""
 
@@ -311,86 +258,6 @@ class Comparison(ResultModel):
         if v != want:
             raise ValueError(f"is {v} but the checks give {want}")
         return v
-
-
-# -------------------------------------------------------------------------------------- sweep
-class SweepPoint(_Strict):
-    """One run of a sweep (``harness.sweep.run_point``): a failed point has ``error`` and no
-    results."""
-
-    case: str
-    engine: str
-    settings: dict[str, Scalar] = Field(description="axis -> value of this point")
-    wall_time_s: Num = Field(description="whole run [s]")
-    error: Optional[str] = None
-    cached: Optional[bool] = None
-    engine_version: Optional[str] = None
-    n_particles: Optional[int] = None
-    steps: Optional[int] = None
-    particle_steps: Optional[int] = Field(None, description="steps x N: the cost")
-    ns_per_particle_step: Num = None
-    observables: Optional[dict[str, ValueStderr]] = None
-    errors: Optional[dict[str, Num]] = Field(None, description="observable -> |value - reference value|")
-
-    @model_validator(mode="after")
-    def _ran_or_failed(self):
-        if self.error is None:
-            missing = [k for k in ("cached", "observables", "particle_steps") if getattr(self, k) is None]
-            if missing:
-                raise ValueError(f"a point without 'error' needs {', '.join(missing)}")
-        return self
-
-
-class PointRef(_Strict):
-    case: str
-    engine: str
-    settings: dict[str, Scalar]
-
-
-class FrontRow(PointRef):
-    particle_steps: int
-    wall_time_s: Num
-    error: float = Field(description="|value - reference value|, in the observable's unit")
-    pareto: bool
-
-
-class Cheapest(PointRef):
-    error: float
-    particle_steps: int
-    wall_time_s: Num
-    cost_relative_to_reference: float
-
-
-class Recommendation(_Strict):
-    observable: str
-    tolerance: float
-    converged_value: float
-    cheapest: Optional[Cheapest] = Field(description="null: no point within the tolerance")
-
-
-class SweepAnalysis(_Strict):
-    reference_point: Optional[PointRef] = Field(description="the most accurate point; null when none ran")
-    fronts: dict[str, list[FrontRow]]
-    recommendations: list[Recommendation]
-
-
-class Sweep(ResultModel):
-    """``sweep.json``: cost against accuracy over a grid of settings (``harness/sweep.py``)."""
-
-    KIND: ClassVar[str] = "sweep"
-    SCHEMA: ClassVar[str] = SWEEP_SCHEMA
-    FIX: ClassVar[str] = "rerun `harness sweep` on the sweep file of sweep {name}"
-
-    schema_: Literal["harness.sweep/1"] = Field(alias="schema")
-    name: str
-    description: str
-    base: str = Field(description="base case file, relative to the sweep file")
-    axes: dict[str, list[Scalar]]
-    observables: list[str]
-    points: list[SweepPoint]
-    wall_time_s: float = Field(description="the whole sweep [s]")
-    scheduler: str
-    analysis: SweepAnalysis
 
 
 # -------------------------------------------------------------------------------------- bench

@@ -80,7 +80,7 @@ def test_writers_and_models_name_the_same_schemas():
     from harness import compare, summary
 
     assert summary.SCHEMA == SUMMARY_SCHEMA and compare.SCHEMA == COMPARISON_SCHEMA
-    assert (SWEEP_SCHEMA, BENCH_SCHEMA) == ("harness.sweep/1", "harness.bench/1")
+    assert (SWEEP_SCHEMA, BENCH_SCHEMA) == ("harness.sweep/2", "harness.bench/1")
 
 
 # ---------------------------------------------------------------------------------- errors
