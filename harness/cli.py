@@ -19,11 +19,35 @@ EXIT_SIGINT, EXIT_SIGTERM = 130, 143
 ERROR_LOG = "harness-error.log"
 
 
+def _is_sweep_file(path: str) -> bool:
+    """A sweep file (``cases/sweeps/``: a mapping with ``base`` and ``axes``), not a case."""
+    import yaml
+
+    try:
+        data = yaml.safe_load(Path(path).read_text(encoding="utf-8"))
+    except (OSError, ValueError, yaml.YAMLError):
+        return False     # the case loader says what is wrong with it
+    return isinstance(data, dict) and "base" in data and "axes" in data
+
+
 def _cmd_validate(args: argparse.Namespace) -> int:
     from harness.caseio import CaseError, load_case
 
     rc = EXIT_OK
     for path in args.cases:
+        if _is_sweep_file(path):
+            from harness.sweep import load_sweep, planned_runs
+
+            try:
+                spec, base = load_sweep(path)
+                n = len(planned_runs(spec, base, Path(".")))
+            except CaseError as exc:
+                for problem in exc.problems:
+                    print(problem)
+                rc = EXIT_BAD
+            else:
+                print(f"ok sweep {spec.name} ({n} runs)")
+            continue
         try:
             loaded = load_case(path)
         except CaseError as exc:
@@ -178,7 +202,7 @@ def build_parser() -> argparse.ArgumentParser:
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = ap.add_subparsers(dest="command", required=True)
 
-    p = sub.add_parser("validate", help="check case files")
+    p = sub.add_parser("validate", help="check case files (and sweep files: base and axes)")
     p.add_argument("cases", nargs="+", metavar="CASE")
     p.set_defaults(func=_cmd_validate)
 
@@ -246,6 +270,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="reports", metavar="DIR")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="dask.distributed scheduler")
     p.add_argument("--workers", type=int, default=None)
+    p.add_argument("--estimate", action="store_true",
+                   help="print the runs, steps and compute the sweep needs; run nothing")
     p.set_defaults(func=_cmd_sweep)
     return ap
 

@@ -1,20 +1,26 @@
 """``harness sweep SWEEP.yaml``: the speed-accuracy trade, measured.
 
 A sweep is a base case plus axes (dotted case fields such as ``protocol.shear.inertial_number``,
-``numerics.dt_factor``, ``packing.n_particles``, ``numerics.variant``, or the two derived axes
-``stiffness_number`` = kn/P0 (sets ``material.young``) and ``engine``). Each point is a case of
-its own, named by the content hash of its settings, run with the usual adapters: a rerun is a
-cache hit (same case hash and engine version) and an interrupted sweep resumes where it stopped.
-Points run on a local process pool, or with ``--scheduler ADDRESS`` on a ``dask.distributed``
-cluster (one numba thread per point; for SLURM start the cluster with dask-jobqueue, e.g.
-``SLURMCluster(cores=1, processes=1, memory="4GB").scale(jobs=32)`` and pass its
-``scheduler_address``).
+``numerics.dt_factor``, ``packing.n_particles``, ``numerics.variant``, ``material.rotation``, or
+the two derived axes ``stiffness_number`` = kn/P0 (sets ``material.young``) and ``engine``). Each
+point is a case of its own, named by the content hash of its settings, run with the usual
+adapters: a rerun is a cache hit (same case hash and engine version), and an interrupted sweep
+resumes where it stopped (its finished runs are reused; a run it was in starts again). With an ``ensemble:`` section (the seeds of :class:`harness.case.Ensemble`) every
+point runs on each packing, as ``harness compare --seeds`` does (:func:`harness.ensemble.
+seed_case_text`: the case ``<point>-s<seed>``), so that every difference gets a between-seed
+error. Points run on a local process pool, or with ``--scheduler ADDRESS`` on a
+``dask.distributed`` cluster (one numba thread per point; for SLURM start the cluster with
+dask-jobqueue, e.g. ``SLURMCluster(cores=1, processes=1, memory="4GB").scale(jobs=32)`` and pass
+its ``scheduler_address``). ``--estimate`` prints the steps and the compute a sweep needs without
+running it.
 
-For every point: wall time, particle-steps, each observable with its standard error, and its
-error against the most accurate point (given by ``reference`` or, by default, the costliest);
-then per observable the Pareto front of cost against error and the cheapest settings that keep
-the observable within each tolerance of the converged value. Written to
-``DIR/sweeps/<name>/sweep.json`` and ``report.html`` (drawn by :mod:`harness.report.sweep_report`).
+For every run: wall time, particle-steps, ns per particle-step, each observable with its standard
+error; then per setting the cost and each observable's difference from the most accurate setting
+(given by ``reference`` or, by default, the costliest) with its error and status, per observable
+the Pareto front of cost against error and the cheapest settings that keep the observable within
+each tolerance of the converged value, and the large-N limit over a size axis
+(:mod:`harness.sweep_analysis`). Written to ``DIR/sweeps/<name>/sweep.json`` (with the total
+compute) and ``report.html`` (drawn by :mod:`harness.report.sweep_report`).
 """
 from __future__ import annotations
 
@@ -32,21 +38,18 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field
 
 from harness.atomic import write_json_atomic
-from harness.case import EngineName, ObservableName
+from harness.case import EngineName, Ensemble, ObservableName
 from harness.caseio import CaseError, Problem, parse_case, parse_yaml, validate_model
 from harness.models import SWEEP_SCHEMA, checked
 # The page is drawn by the report package with the case reports' templates and stylesheet; the
 # names stay importable from here (harness report and callers of run_sweep use them).
 from harness.report.sweep_report import STABILITY_FILE, render_sweep_report, write_sweep_report
+# The analysis has a module of its own; its names stay importable from here.
+from harness.sweep_analysis import DEFAULT_TOLERANCES, _pareto, analyse  # noqa: F401
 
 Scalar = Union[float, int, str, bool]
-DEFAULT_TOLERANCES = {
-    "solid_fraction": [0.002, 0.005], "coordination": [0.05, 0.1],
-    "coordination_nonrattler": [0.05, 0.1], "friction_coefficient": [0.01, 0.02],
-    "flatness_short": [0.2, 0.5], "flatness_long": [0.2, 0.5],
-    "spectral_exponent": [0.05, 0.1], "diffusion_exponent": [0.02, 0.05],
-    "diffusion_exponent_single": [0.02, 0.05],
-}
+#: ns per particle-step of ``--estimate`` (one core; README "Speed"): reference engine, YADE
+ESTIMATE_NS = {"reference": 40.0, "yade": 460.0}
 
 
 class SweepSpec(BaseModel):
@@ -66,6 +69,17 @@ class SweepSpec(BaseModel):
         default_factory=dict, description="Absolute tolerances per observable (defaults per observable).")
     reference: Optional[dict[str, Scalar]] = Field(
         None, description="Axis values of the most accurate point (default: the costliest point).")
+    ensemble: Optional[Ensemble] = Field(
+        None, description="Run every point on these packings (packing.seed varied, as harness "
+                          "compare --seeds): differences get a between-seed error (paired over "
+                          "the seeds). None: one run per point.")
+    physics_axes: Optional[list[str]] = Field(
+        None, description="Axes that change the physics (labelled, never 'cheaper at equal "
+                          "accuracy' unless within errors); None: those of "
+                          "harness.sweep_analysis.PHYSICS_AXES.")
+    finite_size_exponent: float = Field(
+        0.5, gt=0, le=2, allow_inf_nan=False,
+        description="p of the large-N fit value = a + b N^-p over a packing.n_particles axis [-].")
 
 
 # ------------------------------------------------------------------------------------ points
@@ -111,6 +125,21 @@ def point_case(base: dict, settings: dict[str, Scalar], sweep: str, engines: lis
     return d
 
 
+def point_runs(d: dict, spec: SweepSpec) -> list[tuple[Optional[int], str, str]]:
+    """(seed, case text, case name) of every run of one point: the point itself, or with an
+    ensemble one case per packing (:func:`harness.ensemble.seed_case_text`, ``<point>-s<seed>``).
+    Raises CaseError (the point with the ensemble section must be a valid case)."""
+    text = yaml.safe_dump(d, sort_keys=False)
+    if spec.ensemble is None:
+        return [(None, text, d["name"])]
+    from harness.ensemble import seed_case_text
+
+    with_ens = dict(d, ensemble=spec.ensemble.model_dump(exclude_none=True))
+    loaded = parse_case(yaml.safe_dump(with_ens, sort_keys=False), f"{d['name']}.yaml")
+    seeds = loaded.case.ensemble.seed_list(loaded.case.packing.seed)
+    return [(seed, *seed_case_text(loaded, seed)) for seed in seeds]
+
+
 def grid(spec: SweepSpec) -> list[dict[str, Scalar]]:
     names = list(spec.axes)
     if spec.combine == "zip":
@@ -144,6 +173,9 @@ def run_point(case_text: str, fname: str, engine: str, out: str) -> dict:
     cached = summary is not None
     if summary is None:
         try:
+            # no resume: the reference adapter resumes from a checkpoint or a published
+            # trajectory of the same case hash without comparing the engine version, so one left
+            # by older engine code would be taken as current
             summary = run_engine(loaded, engine, Path(out))
         except EngineError as exc:
             return {"case": loaded.case.name, "engine": engine, "error": str(exc),
@@ -192,61 +224,6 @@ def _execute(tasks: list[tuple], scheduler: Optional[str], workers: Optional[int
         return out
 
 
-# ---------------------------------------------------------------------------------- analysis
-def _pareto(costs: list[float], errors: list[float]) -> list[bool]:
-    """Points not dominated (no other point is both cheaper-or-equal and more accurate)."""
-    out = []
-    for i, (c, e) in enumerate(zip(costs, errors)):
-        dominated = any((c2 <= c and e2 <= e) and (c2 < c or e2 < e)
-                        for j, (c2, e2) in enumerate(zip(costs, errors)) if j != i)
-        out.append(not dominated)
-    return out
-
-
-def analyse(spec: SweepSpec, points: list[dict]) -> dict:
-    ok = [p for p in points if "error" not in p]
-    if not ok:
-        return {"reference_point": None, "fronts": {}, "recommendations": []}
-    if spec.reference:
-        ref = next((p for p in ok if all(p["settings"].get(k) == v for k, v in spec.reference.items())), None)
-        if ref is None:
-            raise ValueError(f"sweep {spec.name}: no point has the reference settings {spec.reference}")
-    else:
-        ref = max(ok, key=lambda p: p["particle_steps"])
-    fronts: dict[str, list] = {}
-    recs = []
-    for obs in spec.observables:
-        rv = ref["observables"].get(obs, {})
-        if rv.get("value") is None:
-            continue
-        rows = []
-        for p in ok:
-            v = p["observables"].get(obs, {})
-            if v.get("value") is None:
-                p.setdefault("errors", {})[obs] = None
-                continue
-            err = abs(v["value"] - rv["value"])
-            p.setdefault("errors", {})[obs] = err
-            rows.append((p, err))
-        costs = [p["particle_steps"] for p, _ in rows]
-        flags = _pareto(costs, [e for _, e in rows])
-        fronts[obs] = [{"case": p["case"], "engine": p["engine"], "particle_steps": p["particle_steps"],
-                        "wall_time_s": p["wall_time_s"], "error": e, "pareto": f,
-                        "settings": p["settings"]} for (p, e), f in zip(rows, flags)]
-        for tol in spec.tolerances.get(obs, DEFAULT_TOLERANCES.get(obs, [])):
-            good = [(p, e) for p, e in rows if e <= tol]
-            best = min(good, key=lambda pe: pe[0]["particle_steps"]) if good else None
-            recs.append({"observable": obs, "tolerance": tol, "converged_value": rv["value"],
-                         "cheapest": None if best is None else {
-                             "case": best[0]["case"], "engine": best[0]["engine"],
-                             "settings": best[0]["settings"], "error": best[1],
-                             "particle_steps": best[0]["particle_steps"],
-                             "wall_time_s": best[0]["wall_time_s"],
-                             "cost_relative_to_reference": best[0]["particle_steps"] / ref["particle_steps"]}})
-    return {"reference_point": {"case": ref["case"], "engine": ref["engine"], "settings": ref["settings"]},
-            "fronts": fronts, "recommendations": recs}
-
-
 # ------------------------------------------------------------------------------------ output
 sweep_report = render_sweep_report   # the page of a sweep result, as text
 
@@ -282,6 +259,37 @@ def scatter_against_stderr(result: dict) -> list[dict]:
     return out
 
 
+def _spec_problems(spec: SweepSpec, lines, fname: str) -> list[Problem]:
+    """Rules of a sweep file beyond its schema: each a FILE:LINE: field: message with the fix."""
+    out = []
+    if spec.combine == "zip" and len({len(v) for v in spec.axes.values()}) != 1:
+        out.append(Problem(fname, lines.line_of(("combine",)), "combine",
+                           "zip needs axes of equal length (found "
+                           f"{', '.join(f'{k}: {len(v)}' for k, v in spec.axes.items())}); "
+                           "give every axis as many values, or use combine: grid"))
+    if spec.ensemble is not None and "packing.seed" in spec.axes:
+        out.append(Problem(fname, lines.line_of(("axes", "packing.seed")), "axes.packing.seed",
+                           "the ensemble section varies packing.seed; remove this axis or the "
+                           "ensemble section"))
+    for k, axis in enumerate(spec.physics_axes or []):
+        if axis not in spec.axes:
+            out.append(Problem(fname, lines.line_of(("physics_axes", k)), f"physics_axes[{k}]",
+                               f"'{axis}' is not an axis of this sweep (axes: "
+                               f"{', '.join(spec.axes)}); list axes only"))
+    if spec.reference:
+        bad = [k for k in spec.reference if k not in spec.axes]
+        for k in bad:
+            out.append(Problem(fname, lines.line_of(("reference", k)), f"reference.{k}",
+                               f"not an axis of this sweep (axes: {', '.join(spec.axes)}); name "
+                               "the reference point by its axis values"))
+        if not bad and not out and not any(all(g.get(k) == v for k, v in spec.reference.items())
+                                           for g in grid(spec)):
+            out.append(Problem(fname, lines.line_of(("reference",)), "reference",
+                               f"no point of the grid has the settings {spec.reference}; use "
+                               "values listed under axes"))
+    return out
+
+
 def load_sweep(path: Union[str, Path]) -> tuple[SweepSpec, dict]:
     """The validated sweep and its base case as a dict; raises CaseError (FILE:LINE messages)."""
     path = Path(path)
@@ -298,42 +306,94 @@ def load_sweep(path: Union[str, Path]) -> tuple[SweepSpec, dict]:
         raise CaseError([Problem(fname, lines.line_of(("base",)), "base", f"no case file at {base_path}")])
     base, _ = parse_yaml(base_text, str(base_path))
     parse_case(base_text, str(base_path))  # the base itself must be valid
-    problems = []
+    problems = _spec_problems(spec, lines, fname)
+    if problems:
+        raise CaseError(problems)
     for k, settings in enumerate(grid(spec)):
         d = point_case(base, settings, spec.name, spec.engines)
+        if spec.ensemble is not None:
+            d["ensemble"] = spec.ensemble.model_dump(exclude_none=True)
         try:
             parse_case(yaml.safe_dump(d, sort_keys=False), f"{fname}#point{k}")
         except CaseError as exc:
             for p in exc.problems:
                 axis = p.path if p.path in spec.axes else None
+                if p.path.startswith("ensemble"):
+                    problems.append(Problem(fname, lines.line_of(("ensemble",)), p.path, p.message))
+                    continue
                 where = ("axes", axis) if axis else ("axes",)
                 problems.append(Problem(fname, lines.line_of(where), f"axes.{axis}" if axis else "axes",
                                         f"point {k} {settings}: {p.path}: {p.message}"))
     if problems:
-        raise CaseError(problems)
+        raise CaseError(sorted(set(problems), key=lambda p: (p.line, p.path, p.message)))
     return spec, base
+
+
+def planned_runs(spec: SweepSpec, base: dict, sweep_dir: Path) -> list[dict]:
+    """Every run of the sweep: its task (for :func:`run_point`), settings, seed and point name."""
+    runs = []
+    for settings in grid(spec):
+        d = point_case(base, settings, spec.name, spec.engines)
+        for seed, text, name in point_runs(d, spec):
+            for engine in d["engines"]:
+                runs.append({"task": (text, f"{name}.yaml", engine, str(sweep_dir)),
+                             "settings": settings, "seed": seed, "point": d["name"]})
+    return runs
+
+
+def estimate(spec: SweepSpec, base: dict) -> dict:
+    """What the sweep will cost, from its run plans alone: steps and particle-steps per run and
+    in all, and the stepping time at :data:`ESTIMATE_NS` (preparation and analysis not
+    included: they add a few per cent)."""
+    from harness.run_plan import make_plan
+
+    rows, total = [], {}
+    for run in planned_runs(spec, base, Path(".")):
+        text, fname, engine, _ = run["task"]
+        loaded = parse_case(text, fname)
+        steps = make_plan(loaded.case, loaded.hash).total_steps
+        pk = loaded.case.packing
+        n = getattr(pk, "n_particles", None) or len(getattr(pk, "bodies", []))
+        ns = ESTIMATE_NS.get(engine, ESTIMATE_NS["reference"])
+        rows.append({"settings": run["settings"], "seed": run["seed"], "engine": engine,
+                     "steps": steps, "particle_steps": steps * n, "stepping_s": steps * n * ns * 1e-9})
+        total[engine] = total.get(engine, 0.0) + rows[-1]["stepping_s"]
+    return {"runs": rows, "n_runs": len(rows), "particle_steps": sum(r["particle_steps"] for r in rows),
+            "stepping_s": total, "ns_per_particle_step": ESTIMATE_NS}
+
+
+def compute_record(points: list[dict], wall_s: float) -> dict:
+    """The total compute of a sweep's results (``compute`` of sweep.json)."""
+    ok = [p for p in points if "error" not in p]
+    run_wall = sum(float(p.get("wall_time_s") or 0.0) for p in points)
+    return {"runs": len(points), "failed": len(points) - len(ok),
+            "reused": sum(1 for p in ok if p.get("cached")),
+            "particle_steps": sum(int(p["particle_steps"]) for p in ok),
+            "stepping_s": sum(p["particle_steps"] * (p.get("ns_per_particle_step") or 0.0) * 1e-9 for p in ok),
+            "run_wall_time_s": run_wall, "core_hours": run_wall / 3600.0, "this_call_wall_s": wall_s,
+            "note": "run_wall_time_s sums every run's own wall time on one core (a reused run: "
+                    "when it ran), the preparation of the packings not included"}
 
 
 def run_sweep(path: Union[str, Path], out: Path, *, scheduler: Optional[str] = None,
               workers: Optional[int] = None, log=print) -> dict:
     spec, base = load_sweep(path)
     sweep_dir = Path(out) / "sweeps" / spec.name
-    tasks, meta = [], []
-    for settings in grid(spec):
-        d = point_case(base, settings, spec.name, spec.engines)
-        text = yaml.safe_dump(d, sort_keys=False)
-        for engine in d["engines"]:
-            tasks.append((text, f"{d['name']}.yaml", engine, str(sweep_dir)))
-            meta.append(settings)
-    log(f"sweep {spec.name}: {len(tasks)} runs into {sweep_dir}")
+    runs = planned_runs(spec, base, sweep_dir)
+    log(f"sweep {spec.name}: {len(runs)} runs into {sweep_dir}")
     t0 = time.perf_counter()
-    results = _execute(tasks, scheduler, workers, log)
-    for r, settings in zip(results, meta):
-        r["settings"] = settings
+    results = _execute([r["task"] for r in runs], scheduler, workers, log)
+    for r, run in zip(results, runs):
+        r["settings"] = run["settings"]
+        if spec.ensemble is not None:
+            r["seed"], r["point"] = run["seed"], run["point"]
+    wall = time.perf_counter() - t0
     result = {"schema": SWEEP_SCHEMA, "name": spec.name, "description": spec.description,
               "base": spec.base, "axes": spec.axes, "observables": list(spec.observables),
-              "points": results, "wall_time_s": time.perf_counter() - t0,
-              "scheduler": scheduler or f"local pool ({workers or os.cpu_count()} workers)"}
+              "ensemble": None if spec.ensemble is None else spec.ensemble.model_dump(exclude_none=True),
+              "points": results, "wall_time_s": wall,
+              "scheduler": scheduler or f"local pool ({workers or os.cpu_count()} workers)",
+              "compute": compute_record(results, wall)}
     result["analysis"] = analyse(spec, results)
     write_json_atomic(sweep_dir / "sweep.json", checked(result, "sweep", sweep_dir / "sweep.json"))
     from harness.tables import sweep_table, write_csv
@@ -343,8 +403,20 @@ def run_sweep(path: Union[str, Path], out: Path, *, scheduler: Optional[str] = N
     return result
 
 
+def _estimate_cli(path: str) -> int:
+    spec, base = load_sweep(path)
+    e = estimate(spec, base)
+    for engine, sec in e["stepping_s"].items():
+        print(f"sweep {spec.name}: {e['n_runs']} runs, {e['particle_steps']:.3g} particle-steps; "
+              f"{engine} at {e['ns_per_particle_step'].get(engine, 40.0):g} ns per particle-step: "
+              f"{sec:.3g} s = {sec / 3600:.3g} core-hours of stepping (preparation not included)")
+    return 0
+
+
 def sweep_cli(args) -> int:
     try:
+        if getattr(args, "estimate", False):
+            return _estimate_cli(args.sweep)
         result = run_sweep(args.sweep, Path(args.out), scheduler=args.scheduler, workers=args.workers)
     except CaseError as exc:
         for p in exc.problems:
@@ -354,8 +426,13 @@ def sweep_cli(args) -> int:
     for r in result["analysis"]["recommendations"]:
         c = r["cheapest"]
         where = "none within tolerance" if c is None else (
-            f"{json.dumps(c['settings'])} (error {c['error']:.3g}, cost x{c['cost_relative_to_reference']:.3g})")
+            f"{json.dumps(c['settings'])} (error {c['error']:.3g}"
+            + (f", bound {c['error_bound']:.3g}" if c.get("error_bound") is not None else "")
+            + f", {c['status']}, cost x{c['cost_relative_to_reference']:.3g}"
+            + (", physics changed" if c.get("physics_changed") else "") + ")")
         print(f"{r['observable']:>24s} within {r['tolerance']:<6g}: {where}")
+    c = result["compute"]
     print(f"sweep {result['name']}: {len(result['points'])} runs, {len(failed)} failed, "
-          f"{result['wall_time_s']:.0f} s -> {Path(args.out) / 'sweeps' / result['name']}")
+          f"{result['wall_time_s']:.0f} s ({c['core_hours']:.2f} core-hours in the runs) -> "
+          f"{Path(args.out) / 'sweeps' / result['name']}")
     return 1 if failed else 0

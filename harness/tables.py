@@ -1,7 +1,7 @@
 """Flat tables of the result files, for users' own analysis: one CSV beside each JSON.
 
-``sweep.csv`` beside ``sweep.json`` (one row per run: settings, cost, every observable's value
-and standard error), ``per_seed.csv`` beside an ensemble's ``comparison.json`` (one row per seed,
+``sweep.csv`` beside ``sweep.json`` (one row per run: its setting and packing seed, cost, every
+observable's value and standard error), ``per_seed.csv`` beside an ensemble's ``comparison.json`` (one row per seed,
 engine and observable) and ``FILE.csv`` beside ``harness bench --json FILE`` (the bench rows).
 The JSON files stay the contract; the CSVs are derived from them and carry nothing else.
 Columns are in a fixed order and floats are written with 17 significant digits (round trip).
@@ -20,7 +20,8 @@ def sweep_table(sweep: dict) -> pd.DataFrame:
     """One row per sweep run: case, engine, settings (one column per axis), cost, observables."""
     rows = []
     for p in sweep.get("points") or []:
-        row = {"case": p.get("case"), "engine": p.get("engine")}
+        row = {"case": p.get("case"), "engine": p.get("engine"), "point": p.get("point"),
+               "seed": p.get("seed")}
         row.update({f"setting:{k}": v for k, v in (p.get("settings") or {}).items()})
         for k in ("n_particles", "steps", "particle_steps", "ns_per_particle_step", "wall_time_s",
                   "cached", "engine_version", "error"):

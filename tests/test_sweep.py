@@ -55,7 +55,7 @@ def test_local_pool_and_dask_agree_and_reruns_are_cache_hits(sweep_file, tmp_pat
     assert rec[("solid_fraction", 1.0)]["cheapest"]["settings"]["protocol.shear.strain"] == 0.03
     assert local["analysis"]["reference_point"]["settings"]["protocol.shear.strain"] == 0.06
     saved = json.loads((tmp_path / "local" / "sweeps" / "tiny" / "sweep.json").read_text())
-    assert saved["schema"] == "harness.sweep/1"
+    assert saved["schema"] == "harness.sweep/2"
     assert "<svg" in (tmp_path / "local" / "sweeps" / "tiny" / "report.html").read_text()
 
 
