@@ -198,7 +198,8 @@ def test_sweep_tables():
     assert r.column("tolerance") == ["0.002", "0.0001"] and r.column("converged") == ["0.8123"] * 2
     assert r.cell(0, "cheapest settings").text == '{"numerics.dt_factor": 0.1}'
     none = r.rows[1].cells[3]
-    assert none.text == "none within tolerance" and none.span == 3 and len(r.rows[1].cells) == 4
+    # the none cell spans settings, error, error bound and cost; the notes column follows
+    assert none.text == "none within tolerance" and none.span == 4 and len(r.rows[1].cells) == 5
     p = points_table(SWEEP)
     assert p.columns == ["settings", "engine", "particle-steps", "wall s", "solid_fraction"]
     assert p.rows[0].cells[4].text == "0.8123 ± 0.0011" and p.rows[0].cells[3].text == "3.2"

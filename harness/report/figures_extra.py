@@ -205,23 +205,36 @@ def fig_seeds(comparison: Optional[dict]) -> Optional[Fig]:
 
 
 def fig_pareto_front(front: list[dict], obs: str) -> str:
-    """Cost (particle-steps) against the error of ``obs`` for every point of a sweep, the
-    Pareto front in red, as an inline ``<svg>`` (its id salt is the observable's, so the fronts
-    of one page keep apart ids)."""
+    """Cost against the error of ``obs`` for every setting of a sweep, the Pareto front in red,
+    as an inline ``<svg>`` (its id salt is the observable's, so the fronts of one page keep apart
+    ids). Cost: seconds of stepping (particle-steps x ns per particle-step) when every row has
+    it, else particle-steps. Error: the error bound |d| + t se when the row has one (a bar down
+    to |d|), else |d|. Hollow markers: settings that change the physics (never on the front
+    unless within errors)."""
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(5.0, 3.4))
     ax = fig.add_subplot()
-    xs = [r["particle_steps"] for r in front]
-    ys = [max(r["error"], 1e-16) for r in front]
-    ax.scatter(xs, ys, s=18, c=["C3" if r["pareto"] else "C0" for r in front])
-    fr = sorted((r for r in front if r["pareto"]), key=lambda r: r["particle_steps"])
-    ax.plot([r["particle_steps"] for r in fr], [max(r["error"], 1e-16) for r in fr], "C3-", lw=1,
-            label="Pareto front")
+    timed = all(r.get("cost_s") is not None for r in front)
+    xs = [r["cost_s"] if timed else r["particle_steps"] for r in front]
+    tops = [max(r["error_bound"] if r.get("error_bound") is not None else r["error"], 1e-16)
+            for r in front]
+    lows = [max(r["error"], 1e-16) for r in front]
+    for x, lo, hi, r in zip(xs, lows, tops, front):
+        colour = "C3" if r["pareto"] else "C0"
+        if hi > lo:
+            ax.plot([x, x], [lo, hi], color=colour, lw=0.8, alpha=0.6)
+        ax.scatter([x], [hi], s=18, c="white" if r.get("physics_changed") else colour,
+                   edgecolors=colour, linewidths=1.0, zorder=3)
+    fr = sorted(((x, hi) for x, hi, r in zip(xs, tops, front) if r["pareto"]), key=lambda t: t[0])
+    ax.plot([x for x, _ in fr], [y for _, y in fr], "C3-", lw=1, label="Pareto front")
+    if any(r.get("physics_changed") for r in front):
+        ax.scatter([], [], s=18, c="white", edgecolors="C0", label="physics changed")
     ax.set_xscale("log")
     ax.set_yscale("log")
-    ax.set_xlabel("cost (particle-steps)")
-    ax.set_ylabel(f"|{obs} - converged|")
+    ax.set_xlabel("cost (s of stepping per packing)" if timed else "cost (particle-steps)")
+    bounded = any(r.get("error_bound") is not None for r in front)
+    ax.set_ylabel(f"|{obs} - converged|" + (" + t se" if bounded else ""))
     ax.legend(fontsize=8)
     fig.tight_layout()
     return svg_inline(fig, f"granulence-harness:front-{obs}")

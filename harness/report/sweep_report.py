@@ -1,6 +1,8 @@
 """The sweep page ``DIR/sweeps/<name>/report.html``: the cheapest settings within each tolerance,
-the cost-against-error fronts, every point, the scatter across points against the claimed
-standard errors, and the stability map of ``DIR/stability.json`` (:mod:`harness.stability`).
+the cost-against-error fronts, every setting with its differences from the reference (error,
+status, physics label), the large-N limits of a size axis, every run, the total compute, the
+scatter across points against the claimed standard errors, and the stability map of
+``DIR/stability.json`` (:mod:`harness.stability`).
 
 Drawn from ``sweep.json`` (and the stability map when it exists) with the templates, macros and
 stylesheet of the case reports (``sweep_report.html``), so the two kinds of page look and escape
@@ -48,10 +50,27 @@ class SweepView:
     points: Table
     scatter: Optional[Table]
     stability: StabilityView
+    settings: Optional[Table] = None      # None: a version-1 file (no groups)
+    finite_size: Optional[Table] = None   # None: no size axis of 3 values
+    compute: str = ""                     # one line: runs, particle-steps, core-hours
+    method: str = ""                      # how cost and differences are measured
 
 
 def _settings(s) -> str:
     return json.dumps(s)
+
+
+def _g(x, spec: str = ".3g") -> str:
+    return "-" if x is None else format(x, spec)
+
+
+def physics_label(c: dict) -> str:
+    """'physics changed' (and on what it differs) for a setting that changes the physics."""
+    if not c.get("physics_changed"):
+        return ""
+    differs = c.get("differs_on") or []
+    return "physics changed" + (f"; differs on {', '.join(differs)}" if differs else
+                                "; agrees within errors")
 
 
 def recommendations_table(result: dict) -> Table:
@@ -62,14 +81,99 @@ def recommendations_table(result: dict) -> Table:
         head = [cell(str(r["observable"])), cell(f"{r['tolerance']:g}", "num"),
                 cell(f"{r['converged_value']:.4g}", "num")]
         if c is None:
-            rows.append(row(*head, cell("none within tolerance", span=3), css="v-fail"))
+            rows.append(row(*head, cell("none within tolerance", span=4),
+                            cell(str(r.get("note") or ""), "note"), css="v-fail"))
         else:
+            notes = "; ".join(x for x in (c.get("status"), physics_label(c), r.get("note")) if x)
             rows.append(row(*head, cell(_settings(c["settings"])), cell(f"{c['error']:.3g}", "num"),
-                            cell(f"{c['cost_relative_to_reference']:.3g}", "num"), css="v-pass"))
+                            cell(_g(c.get("error_bound")), "num"),
+                            cell(f"{c['cost_relative_to_reference']:.3g}", "num"),
+                            cell(notes, "note"), css="v-pass"))
     return Table(["observable", "tolerance", "converged", "cheapest settings", "error",
-                  "cost / reference"], rows, "sweep-recommendations",
+                  "error bound", "cost / reference", "notes"], rows, "sweep-recommendations",
                  "no recommendations in sweep.json (no point ran, or no observable of the "
                  "reference point has a value)")
+
+
+def settings_table(result: dict) -> Optional[Table]:
+    """One row per setting (its runs over the ensemble): seeds, cost, the physics label, and per
+    observable the mean ± error and the difference from the reference ± its error with its
+    status. None for a version-1 file."""
+    groups = (result.get("analysis") or {}).get("groups")
+    if groups is None:
+        return None
+    obs = list(result["observables"])
+    rows = []
+    for g in groups:
+        cells = []
+        for o in obs:
+            d = g["observables"].get(o) or {}
+            if d.get("mean") is None:
+                cells.append(cell("-", "num"))
+                continue
+            text = f"{d['mean']:.4g}" + (f" ± {d['stderr']:.2g}" if d.get("stderr") is not None else "")
+            if d.get("status") != "reference" and d.get("difference") is not None:
+                text += f"; Δ {d['difference']:+.3g}" + (
+                    f" ± {d['stderr_difference']:.2g}" if d.get("stderr_difference") is not None else "")
+            text += f" ({d.get('status')})"
+            cells.append(cell(text, "num"))
+        rows.append(row(cell(_settings(g["settings"])), cell(str(g["engine"])),
+                        cell(str(len(g["seeds"]) or g["n_runs"]), "num"),
+                        cell(_g(g.get("cost_s")), "num"), cell(_g(g.get("ns_per_particle_step")), "num"),
+                        cell(physics_label(g), "note"), *cells,
+                        css="v-fail" if g.get("physics_changed") else ""))
+    return Table(["settings", "engine", "packings", "cost s", "ns per particle-step", "physics"]
+                 + [str(o) for o in obs], rows, "sweep-settings", "sweep.json lists no settings")
+
+
+def finite_size_table(result: dict) -> Optional[Table]:
+    """The large-N fit of each observable: status, limit ± error, goodness of fit and the
+    smallest N within each tolerance (None without fits)."""
+    fits = (result.get("analysis") or {}).get("finite_size")
+    if not fits:
+        return None
+    rows = []
+    for f in fits:
+        limit = "-" if f.get("limit") is None else (
+            f"{f['limit']:.4g} ± {f['limit_stderr']:.2g}" if f.get("limit_stderr") is not None
+            else f"{f['limit']:.4g}")
+        smallest = ", ".join(f"{s['tolerance']:g}: " + ("none" if s["n_particles"] is None
+                                                        else f"{s['n_particles']:g}")
+                             for s in f.get("smallest_size") or [])
+        fit = "-" if f.get("chi2") is None else f"{f['chi2']:.3g} / {f['dof']} (p = {f['p_value']:.2g})"
+        rows.append(row(cell(str(f["observable"])), cell(_settings(f["settings"]) if f["settings"] else ""),
+                        cell(str(f["status"])), cell(limit, "num"), cell(fit, "num"),
+                        cell(smallest or "-"), cell(str(f.get("reason") or ""), "note"),
+                        css="v-pass" if f["status"] in ("extrapolated", "no trend") else "v-fail"))
+    return Table(["observable", "other settings", "status", "large-N limit", "chi^2 / dof",
+                  "smallest N within tolerance", "why"], rows, "sweep-finite-size")
+
+
+def compute_line(result: dict) -> str:
+    """The total compute of the sweep's results, in one line ('' for a version-1 file)."""
+    c = result.get("compute")
+    if not c:
+        return ""
+    return (f"{c['runs']} runs ({c['reused']} reused, {c['failed']} failed), "
+            f"{c['particle_steps']:.3g} particle-steps, {c['stepping_s']:.0f} s of stepping, "
+            f"{c['run_wall_time_s']:.0f} s of run wall time = {c['core_hours']:.2f} core-hours "
+            f"({c['note']}); this call {c['this_call_wall_s']:.0f} s")
+
+
+def method_line(result: dict) -> str:
+    """How costs and differences are measured ('' for a version-1 file)."""
+    a = result.get("analysis") or {}
+    if a.get("groups") is None:
+        return ""
+    ens = result.get("ensemble")
+    seeds = "one run per setting" if not ens else (
+        f"every setting on the packings {ens['seeds']}" if ens.get("seeds") else
+        f"every setting on {ens.get('n_seeds')} packings")
+    methods = sorted({d["method"] for g in a["groups"] for d in g["observables"].values()
+                      if d.get("method") and d.get("status") not in ("reference", "not computed")})
+    return (f"{seeds}; cost measure {a.get('cost_measure')}: {a.get('cost')}; differences "
+            f"(level {a.get('level')}): {'; '.join(methods) or '-'}; physics axes: "
+            f"{', '.join(a.get('physics_axes') or []) or 'none'}")
 
 
 def points_table(result: dict) -> Table:
@@ -77,8 +181,9 @@ def points_table(result: dict) -> Table:
     obs = list(result["observables"])
     rows = []
     for p in result["points"]:
+        where = _settings(p["settings"]) + (f" seed {p['seed']}" if p.get("seed") is not None else "")
         if "error" in p:
-            rows.append(row(cell(_settings(p["settings"])), cell(str(p["engine"])),
+            rows.append(row(cell(where), cell(str(p["engine"])),
                             cell(str(p["error"]), span=2 + len(obs)), css="v-fail"))
             continue
         cells = []
@@ -87,7 +192,7 @@ def points_table(result: dict) -> Table:
             cells.append(cell("-", "num") if v.get("value") is None else cell(
                 f"{v['value']:.4g}" + (f" ± {v['stderr']:.2g}" if v.get("stderr") is not None else ""),
                 "num"))
-        rows.append(row(cell(_settings(p["settings"])), cell(str(p["engine"])),
+        rows.append(row(cell(where), cell(str(p["engine"])),
                         cell(f"{p['particle_steps']:.3g}", "num"),
                         cell(f"{(p['wall_time_s'] or 0):.1f}", "num"), *cells))
     return Table(["settings", "engine", "particle-steps", "wall s"] + [str(o) for o in obs], rows,
@@ -156,7 +261,9 @@ def sweep_view(result: dict, stability: Optional[dict] = None,
                      reference_point=json.dumps(result["analysis"]["reference_point"]),
                      recommendations=recommendations_table(result), fronts=fronts,
                      points=points_table(result), scatter=scatter_table(result),
-                     stability=stability_view(stability, stability_source))
+                     stability=stability_view(stability, stability_source),
+                     settings=settings_table(result), finite_size=finite_size_table(result),
+                     compute=compute_line(result), method=method_line(result))
 
 
 def render_sweep_report(result: dict, stability: Optional[dict] = None,
