@@ -198,16 +198,23 @@ def readme_block(text: str) -> Optional[str]:
     return text[start:end].strip()
 
 
-def write_readme_block(readme: Path, table: str) -> int:
-    """Replace the table between the markers of ``readme`` (exit 2 when they are missing)."""
+def write_readme_block(readme: Path, table: str, *, start_marker: str = TABLE_START,
+                       end_marker: str = TABLE_END, prog: str = "harness.paper_results") -> int:
+    """Replace the table between the markers of ``readme`` (exit 2, one line on stderr, when the
+    file or the markers are missing). The same table written twice leaves the same bytes."""
     from harness.atomic import write_text_atomic
 
-    text = readme.read_text(encoding="utf-8")
     try:
-        start = text.index(TABLE_START) + len(TABLE_START)
-        end = text.index(TABLE_END, start)
+        text = readme.read_text(encoding="utf-8")
+    except OSError as exc:
+        print(f"{prog}: {readme}: cannot read ({exc.strerror}); give the README that holds the "
+              f"'{start_marker}' ... '{end_marker}' markers", file=sys.stderr)
+        return 2
+    try:
+        start = text.index(start_marker) + len(start_marker)
+        end = text.index(end_marker, start)
     except ValueError:
-        print(f"harness.paper_results: {readme}: no '{TABLE_START}' ... '{TABLE_END}' markers; "
+        print(f"{prog}: {readme}: no '{start_marker}' ... '{end_marker}' markers; "
               "add them where the table goes", file=sys.stderr)
         return 2
     write_text_atomic(readme, text[:start] + "\n" + table + "\n" + text[end:])
