@@ -209,17 +209,21 @@ def fig_pareto_front(front: list[dict], obs: str) -> str:
     as an inline ``<svg>`` (its id salt is the observable's, so the fronts of one page keep apart
     ids). Cost: seconds of stepping (particle-steps x ns per particle-step) when every row has
     it, else particle-steps. Error: the error bound |d| + t se when the row has one (a bar down
-    to |d|), else |d|. Hollow markers: settings that change the physics (never on the front
-    unless within errors)."""
+    to |d|), else |d|; a zero error is drawn at the bottom of the axis. Hollow markers: settings
+    that change the physics (never on the front unless within errors)."""
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(5.0, 3.4))
     ax = fig.add_subplot()
     timed = all(r.get("cost_s") is not None for r in front)
     xs = [r["cost_s"] if timed else r["particle_steps"] for r in front]
-    tops = [max(r["error_bound"] if r.get("error_bound") is not None else r["error"], 1e-16)
-            for r in front]
-    lows = [max(r["error"], 1e-16) for r in front]
+    tops = [r["error_bound"] if r.get("error_bound") is not None else r["error"] for r in front]
+    # a zero error (the reference itself) sits a factor 3 below the smallest error drawn, not
+    # at 1e-16: the axis keeps the decades the errors span
+    positive = [e for e in tops + [r["error"] for r in front] if e > 0]
+    floor = min(positive) / 3.0 if positive else 1e-16
+    tops = [max(e, floor) for e in tops]
+    lows = [max(r["error"], floor) for r in front]
     for x, lo, hi, r in zip(xs, lows, tops, front):
         colour = "C3" if r["pareto"] else "C0"
         if hi > lo:
