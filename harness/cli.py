@@ -20,13 +20,18 @@ ERROR_LOG = "harness-error.log"
 
 
 def _is_sweep_file(path: str) -> bool:
-    """A sweep file (``cases/sweeps/``: a mapping with ``base`` and ``axes``), not a case."""
-    import yaml
+    """A sweep file (``cases/sweeps/``: a mapping with ``base`` and ``axes``), not a case. Read
+    with the strict loader (no aliases, bounded depth and size): anything it refuses is left to
+    the case loader, which says what is wrong with it."""
+    from harness.caseio import MAX_CASE_BYTES, CaseError, parse_yaml
 
     try:
-        data = yaml.safe_load(Path(path).read_text(encoding="utf-8"))
-    except (OSError, ValueError, yaml.YAMLError):
-        return False     # the case loader says what is wrong with it
+        raw = Path(path).read_bytes()
+        if len(raw) > MAX_CASE_BYTES:
+            return False
+        data, _ = parse_yaml(raw.decode("utf-8"), str(path))
+    except (OSError, UnicodeDecodeError, CaseError):
+        return False
     return isinstance(data, dict) and "base" in data and "axes" in data
 
 
