@@ -90,7 +90,12 @@ class RunPlan:
         return sum(p.steps for p in self.phases)
 
     def to_json(self) -> str:
-        return json.dumps(asdict(self), indent=1, sort_keys=True)
+        d = asdict(self)
+        if d["material"]["rotation"] is True:
+            # a later-added field at its default: the plan of an existing case reads as it did
+            # (YADE's adapter reuses a finished run whose plan.json is the same text)
+            del d["material"]["rotation"]
+        return json.dumps(d, indent=1, sort_keys=True)
 
     @staticmethod
     def from_json(text: str) -> "RunPlan":
