@@ -251,7 +251,7 @@ def test_harness_schema_prints_the_result_models(capsys):
 
 def test_a_version_1_comparison_is_read_as_version_2():
     """Committed comparisons of version 1 (reference against yade only) migrate in memory."""
-    path = REPORTS / "paper" / "paper_yade_2000" / "comparison.json"
+    path = REPORTS / "paper" / "paper_dt_yade_1000" / "comparison.json"
     assert json.loads(path.read_text())["schema"] == "harness.comparison/1"
     got = load_result(path, "comparison")
     assert got["schema"] == "harness.comparison/2"

@@ -72,7 +72,7 @@ MIN_PARTS = 3
 
 def rayleigh_p(n: int, r: float) -> float:
     """P(R >= r) for the mean resultant length R of n independent uniform phases (Zar 1999,
-    eq. 27.4; within 1e-3 of the exact law for n >= 5)."""
+    eq. 27.4; within 0.01 of a Monte Carlo of the law at n = 10, tests/test_homogeneity.py)."""
     nr = n * r
     return float(min(1.0, np.exp(np.sqrt(1 + 4 * n + 4 * (n * n - nr * nr)) - (1 + 2 * n))))
 
