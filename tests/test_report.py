@@ -203,6 +203,10 @@ def test_report_of_real_analytic_run(analytic_out):
     # self-contained: no external resource of any kind
     assert not re.search(r'(src|href)="(https?:)?//', page) and "<script" not in page.lower()
     assert (analytic_out / "analytic_normal_impact" / "case.yaml").read_text() == loaded.text
+    # a copy left by an earlier version of the case is replaced by the trajectory's text
+    (analytic_out / "analytic_normal_impact" / "case.yaml").write_text("name: stale\n")
+    write_case_report(analytic_out, "analytic_normal_impact")
+    assert (analytic_out / "analytic_normal_impact" / "case.yaml").read_text() == loaded.text
 
 
 def test_case_description_with_html_is_escaped(analytic_out):

@@ -43,10 +43,11 @@ def render_case_report(cf: CaseFiles, index_href: str = "../index.html") -> tupl
 
 def _keep_case_copy(cf: CaseFiles, view: CaseView) -> None:
     """Save the case text read from a trajectory as ``<case>/case.yaml``, so that the report can
-    still show it when only the JSON files are kept (committed reduced results)."""
+    still show it when only the JSON files are kept (committed reduced results); a copy left
+    by an earlier version of the case is replaced."""
     copy = cf.dir / "case.yaml"
     ct = view.case_text
-    if ct is not None and ct.from_trajectory and not copy.exists():
+    if ct is not None and ct.from_trajectory and (not copy.exists() or copy.read_text() != ct.text):
         write_text_atomic(copy, ct.text)
 
 
@@ -54,7 +55,7 @@ def write_case_report(out_dir: Union[str, Path], case: str) -> Path:
     """Write ``out_dir/<case>/report.html`` from the files on disk; returns its path.
 
     Also writes ``out_dir/<case>/case.yaml`` (the case text) when it is read from a trajectory
-    and no copy exists yet."""
+    and the copy is missing or differs."""
     out_dir = Path(out_dir)
     cf = read_case(out_dir, case)
     page, view = render_case_report(cf)

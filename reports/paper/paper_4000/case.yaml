@@ -38,9 +38,15 @@ numerics:
   output:
     frame_strain: 0.001
     contacts_every: 5
+    # bursts (s at 1, 2, 3, 4, 6, 10, ... steps after every 20th frame): the tracer windows
+    # from one step to one frame
+    bursts_every: 20
 analysis:
   tau_max: 1.0
   n_tau: 24
+  # fixed before the run, the same for every N compared: the three decades ending at 0.1
+  diffusion_tau_min: 1.0e-4
+  diffusion_tau_max: 0.1
   flatness_long_tau: 0.2
 checks:
   paper:
@@ -61,4 +67,4 @@ checks:
       reason: "one decade of k; the exponent rises with the stiffness number (sweep: 0.92 to 1.02 from kn/P0 = 1e4 to 1e5)"
     - observable: diffusion_exponent
       band: 0.1
-      reason: "fitted over 3 decades of tau (1e-3 to 1); the paper: 'nearly 3 decades'"
+      reason: "fitted over the 3 decades of tau from 1e-4 to 1e-1 (bursts below one frame); the paper: 0.9 'over nearly 3 decades'"
