@@ -11,6 +11,10 @@ from __future__ import annotations
 import numpy as np
 
 MIN_FIT_BINS = 3
+#: Rows of k_y modes kept beyond the fit window ``|j| <= My`` on each side (``jy = My +
+#: EXTRA_ROWS``): the sheared modes sit up to half a row off ``k_y = 0``, and the across-flow
+#: bins up to ``My`` take a share of the modes next to them.
+EXTRA_ROWS = 2
 
 
 def fourier_window(s: np.ndarray, u: np.ndarray, mx: int, jy: int, tilt: float) -> np.ndarray:

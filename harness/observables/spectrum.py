@@ -98,7 +98,7 @@ from typing import Any, Optional, Sequence
 import numpy as np
 
 from harness.observables._base import Observable, SummaryPart, result, settings_or_default
-from harness.observables._fourier import (MIN_FIT_BINS, Deconvolution,  # noqa: F401
+from harness.observables._fourier import (EXTRA_ROWS, MIN_FIT_BINS, Deconvolution,  # noqa: F401
                                           across_weights, binned_loglog_slope, fourier_window,
                                           frame_power, structure_factor)
 from harness.observables.frames import mean_diameter, resolve_steady
@@ -133,7 +133,7 @@ class _FieldSet:
         s = x @ np.linalg.inv(cell).T
         l0 = float(cell[0, 0])
         tilt = float(cell[0, 1]) / l0
-        jy = my + 2
+        jy = my + EXTRA_ROWS
         p, v = frame_power(s, u, tilt, mx, jy)
         self.power.append(p)
         self.var.append(v)
@@ -170,7 +170,7 @@ class _FieldSet:
         l0, c = float(np.mean(self.l0)), float(np.mean(self.c))
         ma1, nj = self.power[0].shape[0], self.power[0].shape[1]
         jy = (nj - 1) // 2
-        my = jy - 2
+        my = jy - EXTRA_ROWS
         wacross = (self.wsum / nf)[1:]                    # bins 1..my: [my, mx+1, 2jy+1]
         mid = np.abs(np.arange(-jy, jy + 1)) <= my
         self.k0 = np.arange(1, ma1) / l0

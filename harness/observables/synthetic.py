@@ -158,7 +158,7 @@ def power_law_line_spectra(cells: np.ndarray, beta: float, k_max: float = 0.5
     across-flow weights), so a test can tell the estimator's bias from the test field's
     departure from a pure power law near the lowest modes.
     """
-    from harness.observables._fourier import across_weights
+    from harness.observables._fourier import EXTRA_ROWS, across_weights
 
     e_along, e_across = 0.0, 0.0
     for cell in np.asarray(cells, dtype=np.float64):
@@ -169,9 +169,9 @@ def power_law_line_spectra(cells: np.ndarray, beta: float, k_max: float = 0.5
         # the real field: power |coef|^2 / 4 at +G and -G; the n0 = 0 row holds j and -j
         p = amp2.copy()
         p[0] += amp2[0, ::-1]
-        jy = my + 2                                    # the estimator's window, as in _FieldSet
+        jy = my + EXTRA_ROWS                           # the estimator's window (_FieldSet)
         pw = np.zeros((n0.size, 2 * jy + 1))
-        pw[:, 2:2 + j.size] = p
+        pw[:, EXTRA_ROWS:EXTRA_ROWS + j.size] = p
         w = across_weights(float(cell[0, 1]) / l0, n0.size - 1, jy, my + 1)[1:]
         e_along = e_along + 2.0 * l0 * p[1:].sum(axis=1)
         e_across = e_across + c * np.einsum("mab,ab->m", w, pw)
