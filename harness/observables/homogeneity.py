@@ -54,6 +54,7 @@ Headline: the mean index over the windows, standard error the scatter over windo
 """
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import Any, Optional
 
 import numpy as np
@@ -164,6 +165,7 @@ class Homogeneity(Observable):
         self._phases: list[np.ndarray] = []
         ds = na.displacement
 
+        @lru_cache(maxsize=2)   # a window's start is also its first part's: read it once
         def heights(k: int) -> np.ndarray:
             x = np.asarray(traj.position(k), dtype=np.float64) / d
             return x @ np.linalg.inv(traj.box[k] / d).T
