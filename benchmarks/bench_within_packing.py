@@ -12,7 +12,8 @@ the scatter of the difference against what the two claimed errors allow (about 1
 errors; 16 pairs resolve it to about +-0.2), and the mean difference in units of its standard
 error (t: a systematic difference between the flavours or engines). Packing-to-packing
 variance cancels in each difference, so a ratio above 1 here is error the single run does not
-see, not the packing.
+see, not the packing. A second table gives the correlation of the per-seed values of each pair
+over the packings (0 when the packing does not set the value, 1 when it does alone).
 """
 from __future__ import annotations
 
@@ -51,6 +52,20 @@ def pair_stats(a: dict, b: dict, observable: str) -> dict:
     return {"n": len(d), "ratio": sd / rms, "t": float(d.mean()) / (sd / math.sqrt(len(d)))}
 
 
+def pair_correlation(a: dict, b: dict, observable: str) -> dict:
+    """Pearson correlation of the per-seed values of two run sets over their common seeds."""
+    xs, ys = [], []
+    for seed in sorted(set(a) & set(b)):
+        x = (a[seed].get(observable) or {}).get("value")
+        y = (b[seed].get(observable) or {}).get("value")
+        if x is not None and y is not None:
+            xs.append(x)
+            ys.append(y)
+    if len(xs) < 3:
+        return {"n": len(xs)}
+    return {"n": len(xs), "r": float(np.corrcoef(xs, ys)[0, 1])}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--exact", default="reports/sweeps/demo_ensemble")
@@ -71,6 +86,15 @@ def main(argv=None) -> int:
             s = pair_stats(by.get(a, {}), by.get(b, {}), o)
             cells.append(f"{s['ratio']:.2f} ({s['t']:+.1f}), {s['n']} pairs" if "ratio" in s
                          else f"- ({s['n']} pairs)")
+        print(f"| `{o}` | " + " | ".join(cells) + " |")
+    print()
+    print("| observable | " + " | ".join(f"{a} vs {b}: correlation" for a, b in pairs) + " |")
+    print("|---" * (len(pairs) + 1) + "|")
+    for o in OBSERVABLES:
+        cells = []
+        for a, b in pairs:
+            c = pair_correlation(by.get(a, {}), by.get(b, {}), o)
+            cells.append(f"{c['r']:+.2f}, {c['n']} packings" if "r" in c else f"- ({c['n']})")
         print(f"| `{o}` | " + " | ".join(cells) + " |")
     return 0
 

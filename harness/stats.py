@@ -534,3 +534,83 @@ def fine_unit_strain(n_origins: int, n_fine: int, interval: float) -> Optional[f
     if n_fine < 1 or not interval > 0:
         return None
     return float(n_origins) / n_fine * float(interval)
+
+
+# ------------------------------------------------------------ correlation time over an ensemble
+#: Error method of :func:`pooled_stderrs`.
+POOLED_TAU = ("integrated autocorrelation time pooled over the ensemble's runs: the "
+              "autocovariance of every run about the ensemble's grand mean, summed over runs "
+              "lag by lag, Sokal's automatic window and Wolff's bias correction on the total "
+              "count; se_i^2 = 2 tau_int var / n_i")
+
+
+@dataclass(frozen=True)
+class PooledTau:
+    """Correlation time of one observable from K runs of one case (samples of the series).
+
+    ``tau_int`` [samples]; ``window`` (Sokal's M); ``variance`` about the grand mean; ``n_total``
+    samples in all; ``n_runs``; ``autocorrelation`` at lags 0, 1, ... up to the shortest run."""
+
+    tau_int: float
+    window: int
+    variance: float
+    n_total: int
+    n_runs: int
+    autocorrelation: np.ndarray = field(default_factory=lambda: np.ones(1), repr=False)
+
+
+def pooled_autocorrelation_time(series: Sequence[Sequence[float]], c: float = SOKAL_C
+                                ) -> PooledTau:
+    """``tau_int`` of an observable from replicas of one stationary process (runs of one case
+    from different packings, sampled at one interval).
+
+    One run's own estimate subtracts the run's own mean, which absorbs every component slower
+    than a fraction of the run: a tail of the autocorrelation at lags comparable to the run is
+    invisible to it, and its error comes out short. About the ensemble's grand mean the
+    autocovariance keeps that tail; summed over runs lag by lag (each lag weighted by its pair
+    count) it is as precise as one run K times longer, up to the shortest run. Sokal's window
+    (the first ``M >= c tau(M)``) and Wolff's correction ``(1 + (2M + 1)/n_total)`` as in
+    :func:`integrated_autocorrelation_time`. A quenched difference between runs (a property of
+    each packing) raises the autocovariance at every lag, so it enters the error too, though
+    only as far as the window reaches. Raises ValueError with fewer than 2 runs of 4 samples.
+    """
+    runs = [np.asarray(x, dtype=np.float64) for x in series]
+    runs = [x[np.isfinite(x)] for x in runs]
+    runs = [x for x in runs if x.size >= 4]
+    if len(runs) < 2:
+        raise ValueError(f"a pooled correlation time needs at least 2 runs with 4 samples or "
+                         f"more (found {len(runs)})")
+    n_total = int(sum(x.size for x in runs))
+    grand = float(sum(float(x.sum()) for x in runs)) / n_total
+    lmax = min(x.size for x in runs)
+    cov = np.zeros(lmax)
+    pairs = np.zeros(lmax)
+    for x in runs:
+        y = x - grand
+        n = y.size
+        f = np.fft.rfft(y, 2 * n)
+        cov += np.fft.irfft(f * np.conj(f))[:lmax]
+        pairs += n - np.arange(lmax)
+    cov /= pairs
+    var = float(cov[0])
+    if not var > 0:
+        return PooledTau(0.5, 0, 0.0, n_total, len(runs), np.ones(1))
+    rho = cov / var
+    taus = 0.5 + np.cumsum(rho[1:])
+    m = np.arange(1, lmax)
+    hit = np.flatnonzero(m >= c * taus)
+    M = int(m[hit[0]]) if hit.size else lmax - 1
+    tau = float(taus[M - 1]) * (1.0 + (2 * M + 1) / n_total)
+    return PooledTau(max(0.5, tau), M, var, n_total, len(runs), rho)
+
+
+def pooled_stderrs(series: Sequence[Sequence[float]], c: float = SOKAL_C
+                   ) -> tuple[list[float], PooledTau]:
+    """Each run's standard error of its mean with the ensemble's correlation time:
+    ``se_i = sqrt(2 tau_int var / n_i)`` (:func:`pooled_autocorrelation_time`)."""
+    pt = pooled_autocorrelation_time(series, c)
+    ses = []
+    for x in series:
+        n = int(np.isfinite(np.asarray(x, dtype=np.float64)).sum())
+        ses.append(math.sqrt(2.0 * pt.tau_int * pt.variance / n) if n else float("nan"))
+    return ses, pt

@@ -225,3 +225,39 @@ def test_integrated_autocorrelation_time_of_ar1():
     assert 0.9 * tau <= t <= 1.1 * tau and M >= 5 * 0.9 * tau
     t0, _ = integrated_autocorrelation_time(rng.normal(size=10_000))
     assert 0.4 <= t0 <= 0.6
+
+
+def test_pooled_correlation_time_sees_a_slow_tail_one_short_run_cannot():
+    """Runs like the demo's solid fraction: 325 samples, a fast part (tau_int 10, 70 % of the
+    variance) and a slow one (tau_int 80): tau_int = 31, only 10 per run. One run's own error
+    comes out short (sd/rms(se) measured 1.49 over 30 ensembles of 16 runs); with the
+    correlation time pooled over each ensemble of 16 about its grand mean it is right (0.92),
+    and the pooled tau_int finds the true 31 within 20 % (33.4)."""
+    from harness.stats import block_mean_auto, pooled_stderrs
+
+    rng = np.random.default_rng(11)
+    n, k, n_ens = 325, 16, 30
+    taus = {10.0: 0.7, 80.0: 0.3}
+    means, own, pooled, tau_hat = [], [], [], []
+    for _ in range(n_ens):
+        x = sum(np.sqrt(w) * ar1(rng, n, (2 * t - 1) / (2 * t + 1), (k,)) for t, w in taus.items())
+        ses, pt = pooled_stderrs(list(x))
+        pooled += ses
+        tau_hat.append(pt.tau_int)
+        for r in x:
+            means.append(r.mean())
+            own.append(_se(block_mean_auto(r)))
+    r_own, r_pooled = _ratio(means, own), _ratio(means, pooled)
+    print(f"one run's own error {r_own:.3f}, pooled {r_pooled:.3f}, tau {np.mean(tau_hat):.1f}")
+    assert r_own > 1.25
+    assert 0.8 <= r_pooled <= 1.15
+    assert 0.8 * 31 <= np.mean(tau_hat) <= 1.2 * 31
+
+
+def test_pooled_correlation_time_needs_two_runs():
+    from harness.stats import pooled_autocorrelation_time
+
+    with pytest.raises(ValueError, match="at least 2 runs"):
+        pooled_autocorrelation_time([np.arange(10.0)])
+    pt = pooled_autocorrelation_time([np.ones(10), np.ones(12)])
+    assert pt.tau_int == 0.5 and pt.variance == 0.0

@@ -141,6 +141,10 @@ class PackingStructure(Observable):
         return self._zm
 
     @result
+    def rattler_series(self) -> np.ndarray:
+        return self._rat
+
+    @result
     def contact_strain(self) -> np.ndarray:
         return self._cstrain
 

@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Optional, Union
 
 from harness.atomic import write_text_atomic
+from harness.ensemble_errors import POOLED_FILE
 from harness.report.tables import Table, cell, row
 
 STABILITY_FILE = "stability.json"   # DIR/stability.json: python -m harness.stability --out ...
@@ -199,23 +200,34 @@ def points_table(result: dict) -> Table:
                  "sweep-points", "sweep.json lists no points")
 
 
-def scatter_table(result: dict) -> Optional[Table]:
+def scatter_table(result: dict, pooled: Optional[dict] = None) -> Optional[Table]:
     """:func:`harness.sweep.scatter_against_stderr` as a table (None when no observable has
-    three points with errors)."""
+    three points with errors). With ``pooled`` (a ``pooled_errors.json``,
+    :mod:`harness.ensemble_errors`), a last column gives the ratio with the correlation time
+    pooled over the points ("-" for observables it does not cover)."""
     from harness.sweep import scatter_against_stderr
 
     out = scatter_against_stderr(result)
     if not out:
         return None
+    pooled_ratio = {(r["observable"], r["engine"]): r.get("sd_over_rms_pooled")
+                    for r in (pooled or {}).get("rows", [])}
     rows = []
     for r in out:
         n = f"{r['n']}" + (f" (+{r['n_without_stderr']} without se)" if r.get("n_without_stderr") else "")
-        rows.append(row(cell(str(r["observable"])), cell(str(r.get("engine", ""))), cell(n, "num"),
-                        cell(f"{r['mean']:.4g}", "num"), cell(f"{r['sd']:.3g}", "num"),
-                        cell(f"{r['rms_stderr']:.3g}", "num"),
-                        cell("-" if r["ratio"] is None else f"{r['ratio']:.2f}", "num")))
-    return Table(["observable", "engine", "points", "mean", "sd across points", "rms claimed se",
-                  "ratio"], rows, "scatter-table")
+        cells = [cell(str(r["observable"])), cell(str(r.get("engine", ""))), cell(n, "num"),
+                 cell(f"{r['mean']:.4g}", "num"), cell(f"{r['sd']:.3g}", "num"),
+                 cell(f"{r['rms_stderr']:.3g}", "num"),
+                 cell("-" if r["ratio"] is None else f"{r['ratio']:.2f}", "num")]
+        if pooled is not None:
+            pr = pooled_ratio.get((r["observable"], r.get("engine", "")))
+            cells.append(cell("-" if pr is None else f"{pr:.2f}", "num"))
+        rows.append(row(*cells))
+    head = ["observable", "engine", "points", "mean", "sd across points", "rms claimed se",
+            "ratio"]
+    if pooled is not None:
+        head.append("ratio, tau_int pooled over the points")
+    return Table(head, rows, "scatter-table")
 
 
 def stability_view(stability: Optional[dict], source: str) -> StabilityView:
@@ -250,7 +262,8 @@ def stability_view(stability: Optional[dict], source: str) -> StabilityView:
 
 
 def sweep_view(result: dict, stability: Optional[dict] = None,
-               stability_source: str = STABILITY_FILE) -> SweepView:
+               stability_source: str = STABILITY_FILE, pooled: Optional[dict] = None
+               ) -> SweepView:
     """What the report of one sweep says (``result``: a validated ``sweep.json``)."""
     from harness.report.figures_extra import fig_pareto_front
 
@@ -260,22 +273,23 @@ def sweep_view(result: dict, stability: Optional[dict] = None,
                      base=str(result["base"]), n_points=len(result["points"]),
                      reference_point=json.dumps(result["analysis"]["reference_point"]),
                      recommendations=recommendations_table(result), fronts=fronts,
-                     points=points_table(result), scatter=scatter_table(result),
+                     points=points_table(result), scatter=scatter_table(result, pooled),
                      stability=stability_view(stability, stability_source),
                      settings=settings_table(result), finite_size=finite_size_table(result),
                      compute=compute_line(result), method=method_line(result))
 
 
 def render_sweep_report(result: dict, stability: Optional[dict] = None,
-                        stability_source: str = STABILITY_FILE) -> str:
+                        stability_source: str = STABILITY_FILE,
+                        pooled: Optional[dict] = None) -> str:
     from harness.report.render import render
 
-    return render("sweep_report.html", sweep_view(result, stability, stability_source))
+    return render("sweep_report.html", sweep_view(result, stability, stability_source, pooled))
 
 
 def read_stability(path: Path) -> Optional[dict]:
-    """The stability map at ``path``; None when absent or not JSON (the page then says how to
-    make one)."""
+    """The JSON at ``path`` (the stability map, or a ``pooled_errors.json``); None when absent or
+    not JSON (the page then says how to make one)."""
     if not path.is_file():
         return None
     try:
@@ -295,5 +309,6 @@ def write_sweep_report(sweep_dir: Union[str, Path], stability_path: Union[str, P
     stability_path = Path(stability_path)
     path = sweep_dir / "report.html"
     write_text_atomic(path, render_sweep_report(result, read_stability(stability_path),
-                                                str(stability_path)))
+                                                str(stability_path),
+                                                read_stability(sweep_dir / POOLED_FILE)))
     return path
