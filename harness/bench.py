@@ -87,12 +87,16 @@ def _memory_bytes(sim) -> int:
 
 def time_reference(n: int, *, variant: str = "exact", threads: int = 1, steps: int = 2000,
                    repeats: int = 3, mode: str = "servo", frictional: bool = True,
-                   damping: float = 0.0, track: bool = True, rotation: bool = True) -> dict:
-    """Median ns per particle-step of the reference engine in steady shear."""
+                   damping: float = 0.0, track: bool = True, rotation: bool = True,
+                   thread_policy: str = "adaptive") -> dict:
+    """Median ns per particle-step of the reference engine in steady shear. ``thread_policy``
+    (threads > 1): 'adaptive' (each chunk on the flavour measured faster, the engine's default)
+    or 'fixed' (always threaded); the row's ``threaded_fraction`` is the share of the timed
+    steps that ran threaded."""
     from reference_engine.simulate import MODE_FIXED, MODE_SHEAR, Simulation
 
     p = engine_params(variant=variant, threads=threads, friction_angle=math.atan(MU) if frictional else 0.0,
-                      rotation=rotation)
+                      rotation=rotation, thread_policy=thread_policy)
     sim = Simulation(sheared_packing(n), p, track_nonaffine=track)
 
     def chunk(k):
@@ -104,13 +108,22 @@ def time_reference(n: int, *, variant: str = "exact", threads: int = 1, steps: i
                     fixed_gradient=np.array([[0.0, SHEAR_RATE], [0.0, 0.0]]))
 
     chunk(max(50, steps // 10))  # compile (or load) and warm up
+    chooser = sim.thread_chooser
+    threaded_before = dict(chooser.steps_run) if chooser is not None else None
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
         chunk(steps)
         times.append(time.perf_counter() - t0)
+    if chooser is None:
+        threaded_fraction = 1.0 if threads > 1 else 0.0
+    else:
+        ran = {k: chooser.steps_run[k] - threaded_before[k] for k in (True, False)}
+        threaded_fraction = ran[True] / max(1, ran[True] + ran[False])
     ns = 1e9 * statistics.median(times) / (steps * n)
-    return {"engine": "reference", "n": n, "variant": variant, "threads": threads, "mode": mode,
+    return {"engine": "reference", "n": n, "variant": variant, "threads": threads,
+            "thread_policy": thread_policy if threads > 1 else None,
+            "threaded_fraction": threaded_fraction, "mode": mode,
             "frictional": frictional, "rotation": rotation, "damping": damping,
             "track_nonaffine": track, "steps": steps,
             "ns_per_particle_step": ns, "spread": (max(times) - min(times)) / statistics.median(times),
@@ -182,7 +195,10 @@ def run_bench(sizes=(1000, 4000, 16000, 64000), threads=(1, 2), steps: Optional[
             for th in threads:
                 row = time_reference(n, variant=variant, threads=th, steps=k)
                 rows.append(row)
-                log(f"reference N={n:6d} {variant:5s} threads={th}: {row['ns_per_particle_step']:7.1f} ns/particle-step")
+                share = (f" ({100 * row['threaded_fraction']:.0f} % of steps threaded)"
+                         if th > 1 else "")
+                log(f"reference N={n:6d} {variant:5s} threads={th}: "
+                    f"{row['ns_per_particle_step']:7.1f} ns/particle-step{share}")
     from harness.models import BENCH_SCHEMA
 
     result = {"schema": BENCH_SCHEMA, "rows": rows, "machine": machine()}

@@ -269,6 +269,8 @@ class BenchRow(_Loose):
     n: Optional[int] = Field(None, description="particles")
     variant: Optional[str] = None
     threads: Optional[int] = None
+    thread_policy: Optional[str] = Field(None, description="threads > 1: 'adaptive' or 'fixed'")
+    threaded_fraction: Num = Field(None, description="share of the timed steps run threaded")
     steps: Optional[int] = None
     ns_per_particle_step: Num = Field(None, description="median over the timed chunks [ns]")
     ratio_to_reference: Num = None

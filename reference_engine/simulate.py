@@ -25,6 +25,7 @@ from reference_engine.control import MODE_FIXED, MODE_ISO, MODE_SHEAR  # noqa: E
 from reference_engine.partition import build_incidence  # noqa: E402
 from reference_engine.space import advanced_cell  # noqa: E402
 from reference_engine.state import InitialState  # noqa: E402
+from reference_engine.threads import ThreadChooser  # noqa: E402
 
 __all__ = ["EngineParams", "Simulation", "BlowUp", "MODE_FIXED", "MODE_ISO", "MODE_SHEAR"]
 
@@ -53,6 +54,9 @@ class EngineParams:
     overlap_limit: float = 0.5  # blow-up when an overlap exceeds this fraction of the smaller radius
     variant: str = "exact"     # 'exact' (YADE's arithmetic) or 'fast' (fastmath)
     threads: int = 1
+    # with threads > 1: 'adaptive' runs each chunk on the flavour (threaded or serial) measured
+    # faster (same bits, reference_engine/threads.py); 'fixed' always threaded
+    thread_policy: str = "adaptive"
     energy_jump: float = 1e4   # blow-up when the fluctuating kinetic energy grows this much in a chunk
     rotation: bool = True      # False: torques not integrated, discs keep the mean-field spin
 
@@ -79,6 +83,9 @@ class Simulation:
         initial.validate()
         if params.variant not in ("exact", "fast"):
             raise ValueError(f"variant must be 'exact' or 'fast', not {params.variant!r}")
+        if params.thread_policy not in ("adaptive", "fixed"):
+            raise ValueError(f"thread_policy must be 'adaptive' or 'fixed', not "
+                             f"{params.thread_policy!r}")
         self.params = params
         self.track_nonaffine = bool(track_nonaffine)
         n = initial.n
@@ -115,6 +122,9 @@ class Simulation:
         self._allocate(capacity or max(64, 4 * n))
         self.wall_loop_s = 0.0
         self._last_ke: Optional[float] = None
+        # which flavour runs each chunk when threaded and adaptive (None: one flavour throughout)
+        self.thread_chooser: Optional[ThreadChooser] = (
+            ThreadChooser() if params.threads > 1 and params.thread_policy == "adaptive" else None)
 
     # -- storage -----------------------------------------------------------------------------------
     def _allocate(self, cap: int, keep: int = 0) -> None:
@@ -203,9 +213,15 @@ class Simulation:
         loop_s = 0.0  # the compiled loop only: compiling or loading a specialisation is not stepping
         done_before = self.step
         nchunks = K.numba.get_num_threads() if p.threads > 1 else 1  # one per thread
+        chooser = self.thread_chooser
         while True:
             remaining = nsteps - (self.step - done_before)
-            arrays = (np.int64(remaining), np.int64(nchunks), self.pos, self.vel, self.omega,
+            if remaining <= 0:
+                status = K.STATUS_OK
+                break
+            threaded = p.threads > 1 if chooser is None else chooser.next_flavour()
+            chunk = remaining if chooser is None else chooser.chunk_steps(threaded, remaining)
+            arrays = (np.int64(chunk), np.int64(nchunks), self.pos, self.vel, self.omega,
                       self.force, self.torque, self.mass, self.inertia, self.radius, self.nonaffine,
                       self.vfluct, self.cell, self.lst_i, self.lst_j, self.lst_c, self.act,
                       self.nold, self.fs, self.knks, self.out_f, self.out_t, self.out_fn,
@@ -214,15 +230,20 @@ class Simulation:
                       self.xref, self.iv, fv)
             flags = (int(mode), bool(p.frictional), bool(damping > 0.0), self.track_nonaffine,
                      bool(p.rotating))
-            fn = K.entry_point(p.variant, p.threads > 1, arrays, *flags)
+            fn = K.entry_point(p.variant, threaded, arrays, *flags)
+            before = self.step
             t0 = time.perf_counter()
             status = fn(*arrays, *flags)
-            loop_s += time.perf_counter() - t0
+            took = time.perf_counter() - t0
+            loop_s += took
+            if chooser is not None:
+                chooser.record(threaded, self.step - before, took)
             if status == K.STATUS_CAPACITY:
                 need = int(self.iv[K.I_NEED])
                 self._allocate(int(need * 1.25) + 16, keep=max(0, int(self.iv[K.I_M])))
                 continue
-            break
+            if status != K.STATUS_OK or chooser is None:
+                break
         self.wall_loop_s += loop_s
         if status != K.STATUS_OK:
             step, strain = int(self.iv[K.I_STATUS_STEP]), self.strain

@@ -94,13 +94,24 @@ def test_same_seed_same_result_bitwise(packing):
 
 
 def test_threads_give_the_serial_bits(packing):
+    """Two threads always threaded ('fixed'), and 'adaptive' with a chooser that switches
+    between the serial and threaded flavours at every chunk of a few steps, end on the serial
+    run's bits."""
+    from reference_engine.threads import ThreadChooser
+
     runs = []
-    for threads in (1, 2):
-        sim = Simulation(with_velocities(packing, 0.02), params(threads=threads))
+    for kw in ({"threads": 1}, {"threads": 2, "thread_policy": "fixed"}, {"threads": 2}):
+        sim = Simulation(with_velocities(packing, 0.02), params(**kw))
+        if sim.thread_chooser is not None:
+            sim.thread_chooser = ThreadChooser(chunk_seconds=1e-9, probe_interval=1, max_interval=1)
         sim.run(300, mode=MODE_SHEAR, damping=0.1, p0=10.0, gain=1.0, rate_max=0.02, shear_rate=0.05)
         runs.append(sim)
-    for name in ("pos", "vel", "omega", "nonaffine"):
-        assert np.array_equal(getattr(runs[0], name), getattr(runs[1], name)), name
+    ran = runs[2].thread_chooser.steps_run
+    assert ran[True] > 0 and ran[False] > 0
+    for other in runs[1:]:
+        for name in ("pos", "vel", "omega", "nonaffine", "fs"):
+            assert np.array_equal(getattr(runs[0], name), getattr(other, name)), name
+        assert np.array_equal(runs[0].stress, other.stress)
 
 
 def test_seeded_packing_is_reproducible():
