@@ -255,6 +255,12 @@ def bench_cli(args) -> int:
     threads = tuple(args.threads) if args.threads else (1, 2)
     result = run_bench(sizes, threads, args.steps, yade=not args.no_yade, variants=args.variants)
     print(format_rows(result))
+    if getattr(args, "roofline", False):
+        from harness.roofline import format_roofline, roofline
+
+        n = 4000 if 4000 in sizes else sizes[0]
+        result["roofline"] = roofline(n, result["rows"])
+        print(format_roofline(result["roofline"]))
     if args.json:
         from harness.tables import bench_table, write_csv
 

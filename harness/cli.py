@@ -263,6 +263,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--threads", type=int, nargs="+", default=None)
     p.add_argument("--no-yade", action="store_true")
     p.add_argument("--variants", action="store_true", help="also time the physics variants")
+    p.add_argument("--roofline", action="store_true",
+                   help="also count flops and bytes per particle-step and measure this machine's "
+                        "bounds (at N = 4000, or the first size; harness/roofline.py)")
     p.add_argument("--json", default=None, metavar="FILE", help="also write the table as JSON")
     p.set_defaults(func=_cmd_bench)
 

@@ -296,6 +296,9 @@ class Bench(ResultModel):
     yade: Optional[BenchRow] = None
     reference_same_run: Optional[BenchRow] = Field(None, description="the reference timed beside YADE")
     variants: Optional[list[BenchRow]] = None
+    roofline: Optional[dict] = Field(None, description="harness bench --roofline: counts per "
+                                     "particle-step, measured machine bounds, each flavour "
+                                     "against them (harness/roofline.py)")
 
     @classmethod
     def migrate(cls, data: Any) -> Any:

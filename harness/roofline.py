@@ -1,0 +1,245 @@
+"""Where the reference engine's time goes: flops and bytes per particle-step against this
+machine's measured arithmetic and memory bounds (``harness bench --roofline``).
+
+Counts per step, from the source (read the lines named, the counts are of the operations
+written there, for the path each slot or body takes):
+
+* every candidate slot of the neighbour list (``contact.pair_forces`` up to the contact test):
+  :data:`FLOPS_PER_SLOT` floating-point adds and multiplies, one square root;
+* every slot in contact (the rest of the loop body, frictional with rotation and the stress):
+  :data:`FLOPS_PER_CONTACT` and :data:`DIVS_PER_CONTACT` divisions (the unit normal, alpha);
+  the Coulomb cap's two square roots and division only on sliding contacts, left out;
+* every body (``integrate.newton_update``, undamped, rotating, tracking the non-affine
+  displacement, with the fused list check): :data:`FLOPS_PER_BODY` and
+  :data:`DIVS_PER_BODY` divisions (f/m, tau/I).
+
+Bytes: each array the step reads or writes, at its item size, once per slot or per body
+(:data:`SLOT_ARRAYS`, :data:`BODY_ARRAYS`: read 1, write 1, read and write 2). Gathers of a
+body's position, velocity, spin and radius from the slots are counted once per body (a slot's
+partners were near in the list when it was built). This is the traffic a step must move at
+least; the real one is higher where a gather misses the cache.
+
+Machine bounds, measured here with small compiled loops (exact arithmetic: no fastmath):
+
+* streaming bandwidth: the triad ``a = b + s c`` over float64 arrays of about the engine's
+  footprint at N (cache-resident at N = 4000 here) and of 300 MB (main memory), on 1 and 2
+  threads;
+* arithmetic: ``y = y * a + b`` over an L1-resident array (vectorised by LLVM), in flops per
+  second; and the cost of one square root and one division in a vectorised loop.
+
+The bounds in ns per particle-step: memory, bytes / bandwidth at the footprint's size;
+arithmetic, flops / flop rate + square roots and divisions at their measured cost (as if the
+whole step vectorised as well as these loops: the pair loop does not, docs/performance.md §4.3).
+"""
+from __future__ import annotations
+
+import math
+import time
+from typing import Optional
+
+import numpy as np
+
+#: Adds and multiplies per candidate slot up to the contact test (contact.pair_forces: the image
+#: H c 6, d 4, r_i + r_j 1, |d|^2 3, u 1, the new-pair test 2) and square roots (|d|).
+FLOPS_PER_SLOT = 17
+SQRTS_PER_SLOT = 1
+#: Per slot in contact: Fn 3, n_old x n 3, alpha 1, incident velocity 16, its K c part 10,
+#: n.w 3 and the projection 4, the rotated and incremented shear force 10, Coulomb's test 8,
+#: the force 2, cross 3, torques 6, stress force 2, the serial sums 6, the overlap test 2,
+#: the stress branch and products 12.
+FLOPS_PER_CONTACT = 91
+DIVS_PER_CONTACT = 3          # n = d/|d| (2), alpha (1)
+#: Per body: accelerations with the convective term 8, velocity 4, spin 2, the (L - Lp) x kick
+#: 8 (L - Lp is loop-invariant), position 4, the mean spin 1, the fluctuating velocity and
+#: non-affine displacement 12, the list check 12, the finite test 3.
+FLOPS_PER_BODY = 54
+DIVS_PER_BODY = 3             # f/m (2), tau/I (1)
+
+#: (array of reference_engine.simulate.Simulation, accesses per step: 1 read or write, 2 both)
+SLOT_ARRAYS = (("lst_i", 1), ("lst_j", 1), ("lst_c", 1), ("act", 1), ("nold", 2), ("fs", 2),
+               ("knks", 1), ("out_fn", 1))
+#: (serial: force and torque zeroed, summed into in the pair loop and read by Newton)
+BODY_ARRAYS = (("pos", 3), ("vel", 3), ("omega", 3), ("radius", 1), ("force", 4),
+               ("torque", 4), ("mass", 1), ("inertia", 1), ("nonaffine", 2), ("vfluct", 1),
+               ("xref", 1))
+#: extra traffic of the threaded flavours: per-slot forces and torques written by the pair loop
+#: and read by the gather, the packed stress terms, the incidence list; per body its two
+#: offsets (force and torque: written by the gather and read by Newton, 2 instead of 4)
+THREADED_SLOT_ARRAYS = (("out_f", 2), ("out_t", 2), ("out_s", 2), ("jinc", 1))
+THREADED_BODY_ARRAYS = (("row_ptr", 1), ("jinc_ptr", 1), ("force", -2), ("torque", -2))
+
+
+def _kernels():
+    from numba import njit, prange
+
+    @njit(cache=True)
+    def triad(a, b, c, s, reps):
+        for _ in range(reps):
+            for i in range(a.size):
+                a[i] = b[i] + s * c[i]
+        return a[0]
+
+    @njit(cache=True, parallel=True)
+    def triad_threads(a, b, c, s, reps, nchunks):
+        for _ in range(reps):
+            for k in prange(nchunks):
+                lo = k * a.size // nchunks
+                hi = (k + 1) * a.size // nchunks
+                aa = a[lo:hi]
+                bb = b[lo:hi]
+                cc = c[lo:hi]
+                for i in range(aa.size):
+                    aa[i] = bb[i] + s * cc[i]
+        return a[0]
+
+    @njit(cache=True, parallel=True)
+    def muladd(y, a, b, reps, nchunks):
+        for k in prange(nchunks):
+            yy = y[k]
+            for _ in range(reps):
+                for i in range(yy.size):
+                    yy[i] = yy[i] * a + b
+        return y[0, 0]
+
+    @njit(cache=True)
+    def sqrts(x, out, reps):
+        for _ in range(reps):
+            for i in range(x.size):
+                out[i] = math.sqrt(x[i])
+        return out[0]
+
+    @njit(cache=True)
+    def divs(x, y, out, reps):
+        for _ in range(reps):
+            for i in range(x.size):
+                out[i] = x[i] / y[i]
+        return out[0]
+
+    return triad, triad_threads, muladd, sqrts, divs
+
+
+def _best(fn, *args, repeats: int = 5) -> float:
+    fn(*args)                                   # compile or load, warm the caches
+    best = math.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn(*args)
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def machine_bounds(footprint_bytes: float, threads: tuple = (1, 2)) -> dict:
+    """Measured bandwidths [GB/s] and arithmetic rates (see the module docstring)."""
+    import numba
+
+    triad, triad_threads, muladd, sqrts, divs = _kernels()
+    out: dict = {"bandwidth_gb_s": {}, "flops_g_s": {}}
+    for label, total in (("footprint", footprint_bytes), ("main memory", 3.0e8)):
+        n = max(1024, int(total / 24))
+        a, b, c = np.zeros(n), np.ones(n), np.full(n, 2.0)
+        reps = max(1, int(2e8 / n))
+        for th in threads:
+            if th == 1:
+                t = _best(triad, a, b, c, 0.5, reps)
+            else:
+                numba.set_num_threads(min(th, numba.config.NUMBA_NUM_THREADS))
+                t = _best(triad_threads, a, b, c, 0.5, reps, th)
+            out["bandwidth_gb_s"][f"{label}, {th} thread{'s' if th > 1 else ''}"] = \
+                24.0 * n * reps / t / 1e9
+    m = 2048
+    for th in threads:
+        numba.set_num_threads(min(th, numba.config.NUMBA_NUM_THREADS))
+        y = np.ones((th, m))
+        reps = 20000
+        t = _best(muladd, y, 0.999999, 1e-7, reps, th)
+        out["flops_g_s"][f"{th} thread{'s' if th > 1 else ''}"] = 2.0 * th * m * reps / t / 1e9
+    x = np.linspace(1.0, 2.0, m)
+    o = np.zeros(m)
+    reps = 20000
+    out["sqrt_ns"] = _best(sqrts, x, o, reps) / (m * reps) * 1e9
+    out["div_ns"] = _best(divs, x, x[::-1].copy(), o, reps) / (m * reps) * 1e9
+    return out
+
+
+def engine_counts(sim) -> dict:
+    """Per particle-step of a running :class:`reference_engine.simulate.Simulation`: slots,
+    contacts, flops, square roots, divisions, bytes (serial and threaded)."""
+    n = sim.n
+    m = max(0, int(sim.iv[0]))
+    slots = m / n
+    contacts = sim.n_contacts / n
+    flops = slots * FLOPS_PER_SLOT + contacts * FLOPS_PER_CONTACT + FLOPS_PER_BODY
+    sqrts = slots * SQRTS_PER_SLOT
+    divs = contacts * DIVS_PER_CONTACT + DIVS_PER_BODY
+
+    def per_slot(arrays) -> float:
+        return sum(k * getattr(sim, a)[:1].nbytes for a, k in arrays)
+
+    def per_body(arrays) -> float:
+        return sum(k * getattr(sim, a).nbytes / n for a, k in arrays)
+
+    serial = slots * per_slot(SLOT_ARRAYS) + per_body(BODY_ARRAYS)
+    threaded = serial + slots * per_slot(THREADED_SLOT_ARRAYS) + per_body(THREADED_BODY_ARRAYS)
+    return {"n": n, "slots_per_particle": slots, "contacts_per_particle": contacts,
+            "flops": flops, "sqrts": sqrts, "divs": divs, "bytes_serial": serial,
+            "bytes_threaded": threaded}
+
+
+def bounds_ns(counts: dict, machine: dict, threads: int) -> dict:
+    """Memory and arithmetic bounds [ns per particle-step] on ``threads`` threads."""
+    key = f"{threads} thread{'s' if threads > 1 else ''}"
+    bw = machine["bandwidth_gb_s"][f"footprint, {key}"]
+    nbytes = counts["bytes_serial" if threads == 1 else "bytes_threaded"]
+    arith = (counts["flops"] / machine["flops_g_s"][key]
+             + (counts["sqrts"] * machine["sqrt_ns"] + counts["divs"] * machine["div_ns"])
+             / threads)
+    return {"memory_ns": nbytes / bw, "arithmetic_ns": arith}
+
+
+def roofline(n: int = 4000, rows: Optional[list] = None, log=print) -> dict:
+    """Counts at N, the machine's bounds, and (``rows``: ``harness bench`` rows at that N) how
+    far each flavour is from the larger bound."""
+    from harness.bench import P0, RATE_MAX, SHEAR_RATE, _memory_bytes, engine_params, sheared_packing
+    from reference_engine.simulate import MODE_SHEAR, Simulation
+
+    sim = Simulation(sheared_packing(n), engine_params())
+    sim.run(200, mode=MODE_SHEAR, p0=P0, gain=1.0, rate_max=RATE_MAX, shear_rate=SHEAR_RATE)
+    counts = engine_counts(sim)
+    counts["memory_bytes_per_particle"] = _memory_bytes(sim) / n
+    machine = machine_bounds(_memory_bytes(sim))
+    out = {"counts": counts, "machine": machine, "flavours": []}
+    for r in rows or []:
+        if r.get("engine") != "reference" or r.get("n") != n:
+            continue
+        b = bounds_ns(counts, machine, int(r["threads"]))
+        bound = max(b.values())
+        out["flavours"].append({"variant": r["variant"], "threads": r["threads"],
+                                "ns_per_particle_step": r["ns_per_particle_step"], **b,
+                                "times_the_bound": r["ns_per_particle_step"] / bound})
+    return out
+
+
+def format_roofline(r: dict) -> str:
+    """The README's table of :func:`roofline` (markdown)."""
+    c, m = r["counts"], r["machine"]
+    lines = [f"N = {c['n']}: {c['slots_per_particle']:.2f} candidate slots and "
+             f"{c['contacts_per_particle']:.2f} contacts per particle; per particle-step "
+             f"{c['flops']:.0f} adds and multiplies, {c['sqrts']:.2f} square roots, "
+             f"{c['divs']:.2f} divisions; {c['bytes_serial']:.0f} bytes moved serial, "
+             f"{c['bytes_threaded']:.0f} threaded; {c['memory_bytes_per_particle']:.0f} bytes "
+             f"of memory per particle.", "",
+             "| machine | measured |", "|---|---|"]
+    for k, v in m["bandwidth_gb_s"].items():
+        lines.append(f"| streaming (triad), {k} | {v:.1f} GB/s |")
+    for k, v in m["flops_g_s"].items():
+        lines.append(f"| vectorised multiply-add, {k} | {v:.1f} Gflop/s |")
+    lines.append(f"| square root, vectorised loop | {m['sqrt_ns']:.2f} ns |")
+    lines.append(f"| division, vectorised loop | {m['div_ns']:.2f} ns |")
+    if r["flavours"]:
+        lines += ["", "| flavour | threads | measured ns | memory bound ns | arithmetic bound ns "
+                  "| times the larger bound |", "|---|---|---|---|---|---|"]
+        for f in r["flavours"]:
+            lines.append(f"| {f['variant']} | {f['threads']} | {f['ns_per_particle_step']:.1f} | "
+                         f"{f['memory_ns']:.1f} | {f['arithmetic_ns']:.1f} | "
+                         f"{f['times_the_bound']:.1f} |")
+    return "\n".join(lines)

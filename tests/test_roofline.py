@@ -1,0 +1,57 @@
+"""harness.roofline: the per-particle-step counts follow the engine's arrays and the pair and
+body counts; the bounds are counts over rates."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from harness.roofline import (DIVS_PER_BODY, DIVS_PER_CONTACT, FLOPS_PER_BODY, FLOPS_PER_CONTACT,
+                              FLOPS_PER_SLOT, bounds_ns, engine_counts, format_roofline)
+
+
+@pytest.fixture(scope="module")
+def sheared():
+    from reference_engine.prepare import CompactionSpec, PackingSpec, compact, loose_packing
+    from reference_engine.simulate import MODE_SHEAR, EngineParams, Simulation
+
+    dt = 0.1 * math.sqrt(math.pi * 0.25 / (1e4 * 1.5))
+    p = EngineParams(dt=dt, young=1e4, poisson=0.5, friction_angle=math.atan(0.5), lz=10.0)
+    state = compact(loose_packing(PackingSpec(n=200, d_min=1.0, d_max=3.0, seed=3)), p,
+                    CompactionSpec(pressure=10.0, strain_rate_max=0.05))
+    sim = Simulation(state, p)
+    sim.run(300, mode=MODE_SHEAR, p0=10.0, gain=1.0, rate_max=0.02, shear_rate=0.01)
+    return sim
+
+
+def test_counts_follow_the_slots_contacts_and_array_layout(sheared):
+    c = engine_counts(sheared)
+    slots, contacts = c["slots_per_particle"], c["contacts_per_particle"]
+    assert 1.0 < slots < 4.0 and 0.5 < contacts <= slots
+    assert c["flops"] == pytest.approx(slots * FLOPS_PER_SLOT + contacts * FLOPS_PER_CONTACT
+                                       + FLOPS_PER_BODY)
+    assert c["divs"] == pytest.approx(contacts * DIVS_PER_CONTACT + DIVS_PER_BODY)
+    # int32 i, j, image (2), uint8 flag, float64 pairs: n_old and F_s read and written,
+    # kn ks read, Fn written: 113 B per slot; per body 304 B (see the module's tables)
+    assert c["bytes_serial"] == pytest.approx(113 * slots + 304)
+    assert c["bytes_threaded"] > c["bytes_serial"]
+
+
+def test_bounds_are_counts_over_rates():
+    counts = {"flops": 200.0, "sqrts": 2.0, "divs": 6.0, "bytes_serial": 600.0,
+              "bytes_threaded": 900.0, "n": 4000, "slots_per_particle": 2.0,
+              "contacts_per_particle": 1.2, "memory_bytes_per_particle": 1000.0}
+    machine = {"bandwidth_gb_s": {"footprint, 1 thread": 100.0, "footprint, 2 threads": 150.0,
+                                  "main memory, 1 thread": 15.0, "main memory, 2 threads": 20.0},
+               "flops_g_s": {"1 thread": 20.0, "2 threads": 40.0}, "sqrt_ns": 1.0, "div_ns": 1.5}
+    one = bounds_ns(counts, machine, 1)
+    assert one["memory_ns"] == pytest.approx(6.0)
+    assert one["arithmetic_ns"] == pytest.approx(10.0 + 2.0 + 9.0)
+    two = bounds_ns(counts, machine, 2)
+    assert two["memory_ns"] == pytest.approx(6.0) and two["arithmetic_ns"] == pytest.approx(10.5)
+    text = format_roofline({"counts": counts, "machine": machine, "flavours": [
+        {"variant": "exact", "threads": 1, "ns_per_particle_step": 42.0, **one,
+         "times_the_bound": 2.0}]})
+    assert "| exact | 1 | 42.0 | 6.0 | 21.0 | 2.0 |" in text
+    assert "200 adds and multiplies" in text and not np.isnan(one["memory_ns"])
