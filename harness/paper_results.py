@@ -34,6 +34,8 @@ PREFIX_OBSERVABLES = ("solid_fraction", "coordination", "coordination_nonrattler
 # (case, engine) columns of the README table, in order; a missing one is left out.
 TABLE_COLUMNS = (("paper_4000", "reference"), ("paper_yade_2000", "reference"),
                  ("paper_yade_2000", "yade"), ("paper_dt_k1e4", "reference"),
+                 ("paper_dt_k1e5", "reference"), ("paper_dt_k1e5_s2003", "reference"),
+                 ("paper_dt_best", "reference"),
                  ("paper_dt_yade_1000", "reference"), ("paper_dt_yade_1000", "yade"))
 ENGINE_NAME = {"reference": "reference", "yade": "YADE"}
 #: the engine-against-engine tables under the paper table (a missing one is left out)

@@ -1,15 +1,14 @@
-# cases/paper_dt_k1e4.yaml from a second packing (seed 2003): how much of each observable is the
+# cases/paper_dt_k1e5.yaml from a second packing (seed 2003): how much of each observable is the
 # realization of one packing, at the paper's own step.
-name: paper_dt_k1e4_s2003
+name: paper_dt_k1e5_s2003
 description: >
-  cases/paper_dt_k1e4.yaml from another packing (packing.seed 2003 instead of 2002). 4000
-  frictional discs, diameters uniform in [Dmin, 3 Dmin], compacted isotropically to P0 = 10
-  and sheared to a strain of 2.2 under constant sigma_yy with the paper's time step: a shear
-  strain of 1e-7 per step ("the time step was 1e-7 in units of the inverse shear rate", 2.2e7
-  steps). With dt = 0.1 sqrt(m_min/kn_max) and the stiffness number kn/P0 = 1e4, the strain per
-  step fixes the inertial number (derived: I = 2.76e-4). Friction coefficient 0.5 (the paper gives
-  none; cases/sweeps/paper_friction.yaml searches it on this line). Reference engine,
-  checkpointed every 5 minutes (harness run ... --resume continues).
+  cases/paper_dt_k1e5.yaml from another packing (packing.seed 2003 instead of 2002). 4000
+  frictional discs, diameters uniform in [Dmin, 3 Dmin], compacted isotropically to P0 = 10 and
+  sheared to a strain of 2.2 under constant sigma_yy with the paper's time step: a shear strain
+  of 1e-7 per step (2.2e7 steps). With dt = 0.1 sqrt(m_min/kn_max) and the stiffness number
+  kn/P0 = 1e5, the strain per step fixes the inertial number (derived: I = 8.74e-4). Friction
+  coefficient 0.5. Reference engine, checkpointed every 5 minutes (harness run ... --resume
+  continues).
 tier: paper
 engines: [reference]
 packing:
@@ -20,7 +19,7 @@ packing:
 material:
   density: 1.0
   thickness: 1.0
-  young: 1.0e5
+  young: 1.0e6
   poisson: 0.5
   friction_coefficient: 0.5
 protocol:
@@ -53,7 +52,7 @@ checks:
   paper:
     - observable: solid_fraction
       band: 0.02
-      reason: "'about 0.8'; the paper's friction and stiffness are not stated (here mu = 0.5, kn/P0 = 1e4)"
+      reason: "'about 0.8'; the paper's friction and stiffness are not stated (here mu = 0.5, kn/P0 = 1e5)"
     - observable: coordination
       band: 0.3
       reason: "'about 3.8'; Z depends on the unstated friction (cases/sweeps/friction.yaml) and on rattler counting"
