@@ -15,7 +15,10 @@ analysed from one steady window (:func:`harness.compare.common_steady_window`). 
   paper's band.
 
 Each check records the seeds, the per-seed values, the sd across seeds and the rms of the
-standard errors the single runs claim (their ratio calibrates the single-run errors).
+standard errors the single runs claim (their ratio calibrates the single-run errors). Beside the
+checks, ``ensemble.pooled_errors`` gives the steady-state means' errors with the correlation
+time pooled over the seeds (:mod:`harness.ensemble_errors`), which see the slow part of the
+correlation that one run's own mean absorbs.
 """
 from __future__ import annotations
 
@@ -181,6 +184,27 @@ def ensemble_checks(loaded: LoadedCase, per_seed: list[dict], engines: list[str]
     return out
 
 
+def _pooled_errors(runs: dict, per_seed: list[dict], engines: list[str], where: str
+                   ) -> tuple[Optional[list], Optional[str]]:
+    """The steady-state means' errors with the correlation time pooled over the seeds
+    (:mod:`harness.ensemble_errors`), each seed on its common steady window; (None, why) when a
+    run's series cannot be read back."""
+    from harness.ensemble_errors import EnsembleErrorsError, pooled_rows, run_series
+
+    per_engine: dict = {}
+    try:
+        for engine in engines:
+            for rec, row in zip(runs[engine], per_seed):
+                window = row.get("steady_window")
+                start = window["start_strain"] if window else None
+                expect = row["observables"].get(engine) if window else None
+                per_engine.setdefault(engine, []).append(
+                    (row["seed"], run_series(Path(rec["dir"]), start, expect)))
+        return pooled_rows(per_engine, where), None
+    except EnsembleErrorsError as exc:
+        return None, str(exc)
+
+
 def compare_ensemble(loaded: LoadedCase, out: Path, *, engines: Optional[list[str]] = None,
                      rerun: bool = False, log=print, scheduler: Optional[str] = None,
                      workers: Optional[int] = None) -> dict:
@@ -229,10 +253,12 @@ def compare_ensemble(loaded: LoadedCase, out: Path, *, engines: Optional[list[st
             row["steady_window"] = window_record(window, [c.observable for c in case.checks.engines])
         per_seed.append(row)
     checks = ensemble_checks(loaded, per_seed, names)
+    pooled, pooled_reason = _pooled_errors(runs, per_seed, names, str(seeds_dir))
     result = {"schema": SCHEMA, "case": case.name, "case_hash": loaded.hash, "tier": case.tier,
               "engines": names, "reused": {e: all(r["cached"] for r in runs[e]) for e in names},
               "ensemble": {"seeds": seeds, "level": case.ensemble.level, "runs": runs,
-                           "runs_dir": str(seeds_dir), "per_seed": per_seed},
+                           "runs_dir": str(seeds_dir), "per_seed": per_seed,
+                           "pooled_errors": pooled, "pooled_errors_reason": pooled_reason},
               "passed": bool(checks) and all(c["passed"] for c in checks), "checks": checks,
               "n_checks": len(checks),
               "n_failed": sum(1 for c in checks if c["status"] == "fail"),

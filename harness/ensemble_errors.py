@@ -15,6 +15,9 @@ summary's value) and compares the scatter of the K values with two errors per ru
   grand mean (:func:`harness.stats.pooled_stderrs`), which keeps the part of the
   autocorrelation that one run's own mean absorbs.
 
+An ensemble comparison (``harness compare CASE --seeds K``) records the same rows in its
+``comparison.json`` (``ensemble.pooled_errors``), each seed on its common steady window.
+
 sd across seeds / rms(error) is about 1 when the errors are right; for 16 runs its 95 % range is
 about 0.65 to 1.35. The trajectories are not committed: ``harness sweep FILE`` keeps them in the
 sweep's directory (rerunning a sweep whose trajectories are gone recreates them). ``--write``
@@ -51,10 +54,13 @@ class EnsembleErrorsError(ValueError):
     """An input the table cannot be made from; ``str()`` is one line: file and fix."""
 
 
-def run_series(run_dir: Path) -> dict[str, dict]:
-    """{observable: {"series", "sample_strain", "value", "stderr"}} of one run, its steady window
-    as its summary records it. Raises EnsembleErrorsError when the summary or the trajectory is
-    missing or the recomputed mean differs from the summary's."""
+def run_series(run_dir: Path, start_strain: Optional[float] = None,
+               expect: Optional[dict] = None) -> dict[str, dict]:
+    """{observable: {"series", "sample_strain", "value", "stderr", "tau_int_strain"}} of one
+    run: its steady window as its summary records it, or from ``start_strain`` (an ensemble's
+    common window) with ``expect`` ({observable: {"value", "stderr"}}, that window's values)
+    in place of the summary's. Raises EnsembleErrorsError when the summary or the trajectory is
+    missing or the recomputed mean differs from the expected one."""
     from harness.observables.frames import SteadyState
     from harness.observables.structure import PackingStructure, StressRatio
     from harness.trajectory import Trajectory
@@ -65,7 +71,8 @@ def run_series(run_dir: Path) -> dict[str, dict]:
             raise EnsembleErrorsError(f"{p}: no {what}; rerun the sweep (harness sweep FILE) to "
                                       f"recreate its runs")
     summary = json.loads(spath.read_text())
-    start = (summary.get("analysis", {}).get("steady_state") or {}).get("start_strain")
+    start = start_strain if start_strain is not None else \
+        (summary.get("analysis", {}).get("steady_state") or {}).get("start_strain")
     if start is None:
         raise EnsembleErrorsError(f"{spath}: analysis.steady_state.start_strain missing; "
                                   f"re-analyse the run (harness compare)")
@@ -86,7 +93,7 @@ def run_series(run_dir: Path) -> dict[str, dict]:
                       if contact.size >= 2 else None)
     out = {}
     for name in FRAME_MEANS:
-        entry = (summary.get("observables") or {}).get(name) or {}
+        entry = ((expect if expect is not None else summary.get("observables")) or {}).get(name) or {}
         est = estimates[name]
         if entry.get("value") is None or not est.ok:
             continue
@@ -100,7 +107,7 @@ def run_series(run_dir: Path) -> dict[str, dict]:
                                                                "friction_coefficient")
                      else contact_strain,
                      "value": float(entry["value"]), "stderr": entry.get("stderr"),
-                     "tau_int_strain": entry.get("tau_int_strain")}
+                     "tau_int_strain": est.extra.get("tau_int_strain") if est.extra else None}
     return out
 
 
@@ -153,16 +160,26 @@ def _ratio(values: list[float], ses: list[float]) -> Optional[float]:
 
 def ensemble_errors(sweep_dir: Path) -> dict:
     """The table of the module docstring as a dict (``rows``: one per observable and engine)."""
+    per_engine = {engine: [(seed, run_series(d)) for seed, d in runs]
+                  for engine, runs in sweep_runs(sweep_dir).items()}
+    return {"schema": SCHEMA, "sweep": sweep_dir.name, "method": POOLED_TAU,
+            "command": f"python -m {PROG} {sweep_dir.as_posix()} --write",
+            "rows": pooled_rows(per_engine, str(sweep_dir))}
+
+
+def pooled_rows(per_engine: dict[str, list[tuple[int, dict]]], where: str) -> list[dict]:
+    """One row per observable of :data:`FRAME_MEANS` and engine from ``{engine: [(seed,
+    run_series(...))]}``: per-seed values, own and pooled errors, their ratios to the scatter,
+    both correlation times and the pooled autocorrelation at :data:`ACF_LAGS`."""
     rows = []
-    for engine, runs in sweep_runs(sweep_dir).items():
-        per_run = [(seed, run_series(d)) for seed, d in runs]
+    for engine, per_run in per_engine.items():
         for name in FRAME_MEANS:
             have = [(s, r[name]) for s, r in per_run if name in r]
-            if len(have) < 3:
+            if len(have) < 2:
                 continue
             strains = {round(r["sample_strain"], 9) for _, r in have if r["sample_strain"]}
             if len(strains) > 1:
-                raise EnsembleErrorsError(f"{sweep_dir}: {engine} {name} sampled at different "
+                raise EnsembleErrorsError(f"{where}: {engine} {name} sampled at different "
                                           f"strain intervals {sorted(strains)}; a pooled "
                                           f"correlation time needs one interval")
             unit = have[0][1]["sample_strain"]
@@ -183,8 +200,7 @@ def ensemble_errors(sweep_dir: Path) -> dict:
                 "pooled_window_strain": pt.window * unit if unit else None,
                 "pooled_autocorrelation": _acf_at(pt.autocorrelation, unit),
             })
-    return {"schema": SCHEMA, "sweep": sweep_dir.name, "method": POOLED_TAU,
-            "command": f"python -m {PROG} {sweep_dir.as_posix()} --write", "rows": rows}
+    return rows
 
 
 def _fmt(x: Optional[float], spec: str = ".2f") -> str:

@@ -213,6 +213,10 @@ class Ensemble(_Strict):
     runs: dict[str, list[EnsembleRun]]
     runs_dir: str
     per_seed: list[SeedRow]
+    pooled_errors: Optional[list[dict]] = Field(
+        None, description="per steady-state mean and engine: errors with the correlation time "
+                          "pooled over the seeds (harness.ensemble_errors.pooled_rows)")
+    pooled_errors_reason: Optional[str] = Field(None, description="why pooled_errors is missing")
 
 
 class Comparison(ResultModel):

@@ -136,6 +136,11 @@ def test_reference_ensemble_runs_each_seed_and_checks_the_mean(tmp_path):
     assert again["reused"]["reference"] and again["checks"][0]["value"] == chk["value"]
     saved = json.loads((tmp_path / "tiny_ens" / "comparison.json").read_text())
     assert saved["ensemble"]["runs"]["reference"][1]["seed"] == 2003
+    # each run's series read back on its window: the same per-seed means, errors pooled
+    pooled = {r["observable"]: r for r in saved["ensemble"]["pooled_errors"]}
+    z = pooled["coordination"]
+    assert z["seeds"] == [2002, 2003] and z["values"] == [vals["2002"], vals["2003"]]
+    assert all(se > 0 for se in z["pooled_stderr"]) and saved["ensemble"]["pooled_errors_reason"] is None
 
 
 @pytest.mark.yade
