@@ -6,9 +6,9 @@ On an idle machine two threads are faster; when another process holds a core, a 
 loses its core stalls each of the two parallel regions per step, and two threads ran 2 to 8
 times slower than one (docs/performance.md §4.1). :class:`ThreadChooser` times every chunk
 (wall clock per step of the compiled loop), keeps running the faster flavour, and now and then
-runs one chunk of the other to notice a change of load. After a probe that loses, the next
-probe waits twice as long (up to ``max_interval`` chunks), which bounds what probing costs on
-either machine to about ``slowdown / max_interval`` of the run.
+runs a short chunk of the other (a quarter of a chunk's wall time) to notice a change of load.
+After a probe that loses, the next probe waits twice as long (up to ``max_interval`` chunks),
+which bounds the wall time spent probing to about 1/(4 max_interval) of the run, 0.4 %.
 """
 from __future__ import annotations
 
@@ -24,21 +24,31 @@ MAX_CHUNK_STEPS = 20000
 #: repeated losing probes.
 PROBE_INTERVAL = 8
 MAX_PROBE_INTERVAL = 64
+#: Chunks each flavour runs before the choice starts (the last one's timing counts).
+WARM_CHUNKS = 2
+#: A probe runs this fraction of a chunk's wall time (at the probed flavour's last speed).
+PROBE_FRACTION = 0.25
+#: A flavour's speed is the median of its last few chunks (one slow chunk on a shared machine
+#: does not flip the choice), and the other must be faster by this margin to take over.
+HISTORY = 3
+MARGIN = 0.05
 
 
 @dataclass
 class ThreadChooser:
     """Which flavour (``threaded`` True or False) runs the next chunk, and how many steps.
 
-    ``seconds_per_step``: the latest measurement of each flavour (None until it ran).
-    ``steps_run``: steps each flavour ran. Deterministic in its choices given the timings; the
-    results never depend on them."""
+    ``seconds_per_step``: each flavour's speed, the median of its last HISTORY chunks (None
+    until it ran). ``steps_run``: steps each flavour ran. Deterministic in its choices given the
+    timings; the results never depend on them."""
 
     chunk_seconds: float = CHUNK_SECONDS
     probe_interval: int = PROBE_INTERVAL
     max_interval: int = MAX_PROBE_INTERVAL
     seconds_per_step: dict = field(default_factory=lambda: {True: None, False: None})
+    history: dict = field(default_factory=lambda: {True: [], False: []})
     steps_run: dict = field(default_factory=lambda: {True: 0, False: 0})
+    _warm: dict = field(default_factory=lambda: {True: 0, False: 0})
     _current: bool = True
     _since_probe: int = 0
     _interval: int = PROBE_INTERVAL
@@ -49,11 +59,11 @@ class ThreadChooser:
 
     def next_flavour(self) -> bool:
         """True: the threaded flavour runs the next chunk."""
-        sps = self.seconds_per_step
-        if sps[True] is None:
+        # two chunks of each flavour first: the first threaded one also starts the thread pool
+        if self._warm[True] < WARM_CHUNKS:
             self._probing = False
             return True
-        if sps[False] is None:
+        if self._warm[False] < WARM_CHUNKS:
             self._probing = False
             return False
         if self._since_probe >= self._interval:
@@ -64,9 +74,10 @@ class ThreadChooser:
 
     def chunk_steps(self, threaded: bool, remaining: int) -> int:
         """Steps of the next chunk: about ``chunk_seconds`` at the flavour's last measured speed
-        (MIN_CHUNK_STEPS before any measurement)."""
+        (a probe: PROBE_FRACTION of that; MIN_CHUNK_STEPS before any measurement)."""
         sps = self.seconds_per_step[threaded]
-        steps = MIN_CHUNK_STEPS if not sps else int(self.chunk_seconds / sps)
+        seconds = self.chunk_seconds * (PROBE_FRACTION if self._probing else 1.0)
+        steps = MIN_CHUNK_STEPS if not sps else int(seconds / sps)
         return max(1, min(remaining, max(MIN_CHUNK_STEPS, min(MAX_CHUNK_STEPS, steps))))
 
     def record(self, threaded: bool, steps: int, seconds: float) -> None:
@@ -74,15 +85,21 @@ class ThreadChooser:
         if steps <= 0:
             return
         self.steps_run[threaded] += steps
-        first = self.seconds_per_step[threaded] is None
-        self.seconds_per_step[threaded] = max(seconds, 1e-12) / steps
+        h = self.history[threaded]
+        if self._probing or self._warm[threaded] < WARM_CHUNKS:
+            # a probe reports the flavour as it is now; a warm-up chunk replaces the one before
+            h.clear()
+        h.append(max(seconds, 1e-12) / steps)
+        del h[:-HISTORY]
+        self.seconds_per_step[threaded] = sorted(h)[len(h) // 2]
         sps = self.seconds_per_step
-        if first or sps[not threaded] is None:
-            # the first timing of a flavour: not a probe, and no chunk on the faster one yet
-            self._current = threaded if sps[not threaded] is None else \
-                (sps[True] <= sps[False])
+        if self._warm[threaded] < WARM_CHUNKS:
+            self._warm[threaded] += 1
+            if sps[not threaded] is not None and min(self._warm.values()) >= WARM_CHUNKS:
+                self._current = sps[True] <= sps[False]
             return
-        faster = sps[True] <= sps[False]
+        cur, other = sps[self._current], sps[not self._current]
+        faster = (not self._current) if other < cur * (1.0 - MARGIN) else self._current
         if self._probing:
             self._since_probe = 0
             if faster != self._current:

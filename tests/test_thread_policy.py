@@ -22,12 +22,12 @@ def test_chooser_runs_the_faster_flavour_and_backs_off_its_probes():
     # idle machine: threaded faster; it measures both, then runs threaded but for rare probes
     c = ThreadChooser()
     used = _drive(c, {True: 1.0e-4, False: 1.6e-4}, 400)
-    assert used[:2] == [True, False]
-    assert sum(1 for u in used[2:] if not u) <= 400 // PROBE_INTERVAL
-    probes = [i for i, u in enumerate(used) if not u and i >= 2]
+    assert used[:4] == [True, True, False, False]       # two warm-up chunks of each
+    assert sum(1 for u in used[4:] if not u) <= 400 // PROBE_INTERVAL
+    probes = [i for i, u in enumerate(used) if not u and i >= 4]
     gaps = np.diff(probes)
     # first probe after PROBE_INTERVAL chunks, each losing probe doubles the wait, up to the cap
-    assert probes[0] == 2 + PROBE_INTERVAL
+    assert probes[0] == 4 + PROBE_INTERVAL
     assert gaps[0] == 2 * PROBE_INTERVAL + 1 and gaps.max() == MAX_PROBE_INTERVAL + 1
     assert c.threaded_fraction() > 0.9
     # another process holds a core: threaded 4x slower; the chooser moves to serial
@@ -44,3 +44,16 @@ def test_chunk_length_follows_the_measured_speed():
     c.record(True, 100, 0.01)                        # 1e-4 s per step
     assert c.chunk_steps(True, 10**9) == 1000
     assert c.chunk_steps(True, 300) == 300           # never beyond what is left
+
+
+def test_one_slow_chunk_does_not_flip_the_choice():
+    """Timings with 25 % noise per chunk (a shared machine), threaded 1.3x faster: the chooser
+    stays on the threaded flavour for nearly all of the run."""
+    rng = np.random.default_rng(1)
+    c = ThreadChooser()
+    for _ in range(600):
+        th = c.next_flavour()
+        steps = c.chunk_steps(th, 10**9)
+        base = 1.0e-4 if th else 1.3e-4
+        c.record(th, steps, steps * base * (1.0 + 0.25 * rng.random()))
+    assert c.threaded_fraction() > 0.9
