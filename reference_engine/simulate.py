@@ -54,8 +54,9 @@ class EngineParams:
     overlap_limit: float = 0.5  # blow-up when an overlap exceeds this fraction of the smaller radius
     variant: str = "exact"     # 'exact' (YADE's arithmetic) or 'fast' (fastmath)
     threads: int = 1
-    # with threads > 1: 'adaptive' runs each chunk on the flavour (threaded or serial) measured
-    # faster (same bits, reference_engine/threads.py); 'fixed' always threaded
+    # with threads > 1 and the exact variant: 'adaptive' runs each chunk on the flavour
+    # (threaded or serial) measured faster (same bits, reference_engine/threads.py); 'fixed'
+    # always threaded (the fast variant always is: its two loops differ in the last bits)
     thread_policy: str = "adaptive"
     energy_jump: float = 1e4   # blow-up when the fluctuating kinetic energy grows this much in a chunk
     rotation: bool = True      # False: torques not integrated, discs keep the mean-field spin
@@ -122,9 +123,12 @@ class Simulation:
         self._allocate(capacity or max(64, 4 * n))
         self.wall_loop_s = 0.0
         self._last_ke: Optional[float] = None
-        # which flavour runs each chunk when threaded and adaptive (None: one flavour throughout)
+        # which flavour runs each chunk when threaded and adaptive (None: one flavour throughout).
+        # Only the exact variant: its serial and threaded loops give the same bits, the fast
+        # (fastmath) ones do not, and a run must not depend on the machine's load.
         self.thread_chooser: Optional[ThreadChooser] = (
-            ThreadChooser() if params.threads > 1 and params.thread_policy == "adaptive" else None)
+            ThreadChooser() if params.threads > 1 and params.thread_policy == "adaptive"
+            and params.variant == "exact" else None)
 
     # -- storage -----------------------------------------------------------------------------------
     def _allocate(self, cap: int, keep: int = 0) -> None:

@@ -1,7 +1,9 @@
 """Serial or threaded, chunk by chunk: the faster flavour as measured while the run goes.
 
-The threaded flavours give the serial flavour's bits (kernels.py: every sum in ascending slot
-order), so the engine may switch between them at any chunk boundary without changing a result.
+The exact threaded flavour gives the exact serial flavour's bits (kernels.py: every sum in
+ascending slot order), so the engine may switch between them at any chunk boundary without
+changing a result (the fast, fastmath, pair differs in the last bits: the engine never switches
+it, reference_engine/simulate.py).
 On an idle machine two threads are faster; when another process holds a core, a thread that
 loses its core stalls each of the two parallel regions per step, and two threads ran 2 to 8
 times slower than one (docs/performance.md §4.1). :class:`ThreadChooser` times every chunk

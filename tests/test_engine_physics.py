@@ -219,3 +219,12 @@ def test_synced_cell_is_the_next_prologue():
     L = np.array([[0.0, 0.3], [0.0, -0.01]])
     out = advanced_cell(H, L, 1e-3)
     assert np.array_equal(out, H + (1e-3 * L) @ H) or np.allclose(out, H + (1e-3 * L) @ H, rtol=0, atol=1e-15)
+
+
+def test_only_the_exact_variant_switches_between_serial_and_threaded(packing):
+    """The fast (fastmath) serial and threaded loops differ in their last bits, so a fast run
+    on two threads stays threaded: its result never depends on the machine's load."""
+    assert Simulation(packing, params(threads=2)).thread_chooser is not None
+    assert Simulation(packing, params(threads=2, variant="fast")).thread_chooser is None
+    assert Simulation(packing, params(threads=2, thread_policy="fixed")).thread_chooser is None
+    assert Simulation(packing, params(threads=1)).thread_chooser is None
