@@ -218,6 +218,8 @@ class Simulation:
         done_before = self.step
         nchunks = K.numba.get_num_threads() if p.threads > 1 else 1  # one per thread
         chooser = self.thread_chooser
+        flags = (int(mode), bool(p.frictional), bool(damping > 0.0), self.track_nonaffine,
+                 bool(p.rotating))
         while True:
             remaining = nsteps - (self.step - done_before)
             if remaining <= 0:
@@ -232,8 +234,6 @@ class Simulation:
                       self.out_s, self.alt_i, self.alt_j, self.alt_c, self.alt_act, self.alt_nold,
                       self.alt_fs, self.alt_knks, self.row_ptr, self.jinc_ptr, self.jinc,
                       self.xref, self.iv, fv)
-            flags = (int(mode), bool(p.frictional), bool(damping > 0.0), self.track_nonaffine,
-                     bool(p.rotating))
             fn = K.entry_point(p.variant, threaded, arrays, *flags)
             before = self.step
             t0 = time.perf_counter()

@@ -40,14 +40,13 @@ MARGIN = 0.05
 class ThreadChooser:
     """Which flavour (``threaded`` True or False) runs the next chunk, and how many steps.
 
-    ``seconds_per_step``: each flavour's speed, the median of its last HISTORY chunks (None
-    until it ran). ``steps_run``: steps each flavour ran. Deterministic in its choices given the
-    timings; the results never depend on them."""
+    ``history``: each flavour's seconds per step over its last HISTORY chunks;
+    ``seconds_per_step`` their median (None until it ran). ``steps_run``: steps each flavour
+    ran. Deterministic in its choices given the timings; the results never depend on them."""
 
     chunk_seconds: float = CHUNK_SECONDS
     probe_interval: int = PROBE_INTERVAL
     max_interval: int = MAX_PROBE_INTERVAL
-    seconds_per_step: dict = field(default_factory=lambda: {True: None, False: None})
     history: dict = field(default_factory=lambda: {True: [], False: []})
     steps_run: dict = field(default_factory=lambda: {True: 0, False: 0})
     _warm: dict = field(default_factory=lambda: {True: 0, False: 0})
@@ -58,6 +57,11 @@ class ThreadChooser:
 
     def __post_init__(self) -> None:
         self._interval = self.probe_interval
+
+    @property
+    def seconds_per_step(self) -> dict:
+        """{threaded: median seconds per step of its recent chunks, or None before any}."""
+        return {f: (sorted(h)[len(h) // 2] if h else None) for f, h in self.history.items()}
 
     def next_flavour(self) -> bool:
         """True: the threaded flavour runs the next chunk."""
@@ -93,7 +97,6 @@ class ThreadChooser:
             h.clear()
         h.append(max(seconds, 1e-12) / steps)
         del h[:-HISTORY]
-        self.seconds_per_step[threaded] = sorted(h)[len(h) // 2]
         sps = self.seconds_per_step
         if self._warm[threaded] < WARM_CHUNKS:
             self._warm[threaded] += 1

@@ -287,9 +287,9 @@ def render_sweep_report(result: dict, stability: Optional[dict] = None,
     return render("sweep_report.html", sweep_view(result, stability, stability_source, pooled))
 
 
-def read_stability(path: Path) -> Optional[dict]:
-    """The JSON at ``path`` (the stability map, or a ``pooled_errors.json``); None when absent or
-    not JSON (the page then says how to make one)."""
+def read_optional_json(path: Path) -> Optional[dict]:
+    """The JSON at ``path`` (the stability map, or a sweep's ``pooled_errors.json``); None when
+    absent or not JSON (the page then says how to make one, or leaves the column out)."""
     if not path.is_file():
         return None
     try:
@@ -308,7 +308,7 @@ def write_sweep_report(sweep_dir: Union[str, Path], stability_path: Union[str, P
     result = load_result(sweep_dir / "sweep.json", "sweep")
     stability_path = Path(stability_path)
     path = sweep_dir / "report.html"
-    write_text_atomic(path, render_sweep_report(result, read_stability(stability_path),
+    write_text_atomic(path, render_sweep_report(result, read_optional_json(stability_path),
                                                 str(stability_path),
-                                                read_stability(sweep_dir / POOLED_FILE)))
+                                                read_optional_json(sweep_dir / POOLED_FILE)))
     return path
