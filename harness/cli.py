@@ -158,20 +158,26 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 def _cmd_report(args: argparse.Namespace) -> int:
     from harness.models import ResultFileError, load_result
     from harness.report import STABILITY_FILE, write_reports, write_sweep_report
+    from harness.report.knobs_report import write_knobs_report
     from harness.tables import sweep_table, write_csv
 
     out = Path(args.dir)
     index = write_reports(out)
     print(index)
     rc = EXIT_OK
+    sweeps = []
     for sweep_json in sorted(out.glob("sweeps/*/sweep.json")):
         try:
             print(write_sweep_report(sweep_json.parent, out / STABILITY_FILE))
             # the flat table beside the JSON (derived from it: a committed sweep gets one too)
-            write_csv(sweep_json.with_name("sweep.csv"), sweep_table(load_result(sweep_json, "sweep")))
+            sweeps.append(load_result(sweep_json, "sweep"))
+            write_csv(sweep_json.with_name("sweep.csv"), sweep_table(sweeps[-1]))
         except ResultFileError as exc:  # a bad file, not a bug: say which and go on
             print(f"harness report: {exc}", file=sys.stderr)
             rc = EXIT_BAD
+    knobs = write_knobs_report(out / "sweeps", sweeps)
+    if knobs is not None:
+        print(knobs)
     return rc
 
 

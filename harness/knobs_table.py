@@ -10,8 +10,10 @@ cell the cheapest setting of that sweep whose error bound is within the toleranc
 (``analysis.recommendations`` of its ``sweep.json``), its cost relative to the sweep's reference
 and the bound; a setting that changes the physics says so. For a size sweep the cell is the
 smallest N within the tolerance of the large-N limit (``analysis.finite_size``) when the fit
-gives a limit, and says why not otherwise. Under the table, per sweep, its reference, its
-packings and its compute.
+gives a limit, and says why not otherwise. Then one column per family of those sweeps about one
+setting (:mod:`harness.knobs_front`): the cheapest setting over all its knobs within the tolerance
+of the overall reference. Under the table, per sweep, its reference, its packings and its
+compute, and per family its context and how its error bound is combined.
 
 The README block lies between :data:`TABLE_START` and :data:`TABLE_END`, as the paper table of
 :mod:`harness.paper_results` (whose writer this reuses). A missing directory, a named sweep that
@@ -35,11 +37,15 @@ class KnobsTableError(ValueError):
     """An input the table cannot be made from; ``str()`` is one line: file and fix."""
 
 
+def _short(settings: dict) -> str:
+    """Settings with short names: ``dt_factor = 0.7, variant = fast`` ('' for none)."""
+    return ", ".join(f"{k.rsplit('.', 1)[-1]} = {v:g}" if isinstance(v, float) else
+                     f"{k.rsplit('.', 1)[-1]} = {v}" for k, v in settings.items())
+
+
 def _knobs(settings: dict, axes: dict) -> str:
     """The settings on the axes that vary in the sweep, short names: ``dt_factor = 0.7``."""
-    parts = [f"{k.rsplit('.', 1)[-1]} = {v:g}" if isinstance(v, float) else
-             f"{k.rsplit('.', 1)[-1]} = {v}" for k, v in settings.items() if len(axes.get(k, [])) > 1]
-    return ", ".join(parts) or "the only setting"
+    return _short({k: v for k, v in settings.items() if len(axes.get(k, [])) > 1}) or "the only setting"
 
 
 def load_sweeps(directory: Union[str, Path], names: Optional[list[str]] = None) -> list[dict]:
@@ -103,14 +109,35 @@ def _cell(sweep: dict, obs: str, tol: float) -> str:
     return text
 
 
+def _family_cell(fam: dict, obs: str, tol: float) -> str:
+    """The cheapest setting over all the knobs of a family within ``tol`` (combined bound)."""
+    f = fam["fronts"].get(obs)
+    rec = next((r for r in f["recommendations"] if r["tolerance"] == tol), None) if f else None
+    if rec is None:
+        return "—"
+    c = rec["cheapest"]
+    if c is None:
+        return "none within it"
+    knobs = "the context" if c["context"] else _short(c["knobs"])
+    rel = rec["cost_relative_to_context"]
+    text = f"{knobs} (`{c['sweep']}`): " + (f"cost x{rel:.2g} of the context, " if rel else "")
+    text += f"error <= {c['error_bound']:.2g}"
+    return text + (", physics changed (agrees within errors)" if c["physics_changed"] else "")
+
+
 def readme_table(sweeps: list[dict]) -> str:
-    """The markdown table and, under it, one line per sweep: reference, packings, compute."""
+    """The markdown table and, under it, one line per sweep: reference, packings, compute; a
+    column per family of sweeps about one setting (:mod:`harness.knobs_front`): the cheapest
+    setting over all its knobs."""
+    from harness.knobs_front import families, family_fronts
     from harness.sweep_analysis import DEFAULT_TOLERANCES
 
+    fams = [family_fronts(f) for f in families(sweeps)]
     observables: list[str] = []
     for s in sweeps:
         observables += [o for o in s["observables"] if o not in observables]
-    head = ["observable", "tolerance"] + [f"`{s['name']}`" for s in sweeps]
+    head = (["observable", "tolerance"] + [f"`{s['name']}`" for s in sweeps]
+            + [f"all knobs of {' + '.join(fam['sweeps'])}" for fam in fams])
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for obs in observables:
         tols: list[float] = []
@@ -119,6 +146,7 @@ def readme_table(sweeps: list[dict]) -> str:
                      if r["observable"] == obs and r["tolerance"] not in tols]
         for tol in sorted(tols or DEFAULT_TOLERANCES.get(obs, [])):
             cells = [_cell(s, obs, tol) if obs in s["observables"] else "—" for s in sweeps]
+            cells += [_family_cell(fam, obs, tol) for fam in fams]
             lines.append(f"| `{obs}` | {tol:g} | " + " | ".join(cells) + " |")
     notes = []
     for s in sweeps:
@@ -130,6 +158,10 @@ def readme_table(sweeps: list[dict]) -> str:
         cost = f", {c['core_hours']:.2f} core-hours" if c else ""
         notes.append(f"* `{s['name']}`: reference {_knobs(ref, s['axes'])}, {packings}, "
                      f"{len(s['points'])} runs{cost} (`reports/sweeps/{s['name']}/`).")
+    for fam in fams:
+        notes.append(f"* all knobs of {' + '.join(fam['sweeps'])}: each setting turns the knobs of "
+                     f"one sweep away from the setting they share ({_short(fam['context'])}); "
+                     f"{fam['assumption']} (`reports/sweeps/knobs.html`).")
     return "\n".join(lines) + "\n\n" + "\n".join(notes)
 
 

@@ -150,6 +150,47 @@ def grid(spec: SweepSpec) -> list[dict[str, Scalar]]:
     return [dict(zip(names, vals)) for vals in itertools.product(*spec.axes.values())]
 
 
+#: fields of a case that do not change what a run measures: left out of a sweep's context hash
+#: (the packing seed too: the runs of a setting differ only by it)
+CONTEXT_IGNORED = ("name", "description", "tier", "engines", "checks", "ensemble")
+CONTEXT_IGNORED_DOTTED = ("packing.seed", "numerics.threads", "numerics.checkpoint_every_s")
+
+
+def sweep_context(spec: SweepSpec, base: dict) -> dict:
+    """The setting a sweep's axes depart from (``sweep.json``'s ``context``): the base case with
+    every axis that takes one value at all points applied. ``case_hash`` hashes that case as
+    validated (so a default left implicit and one written out hash alike) without the fields that
+    do not change what a run measures (:data:`CONTEXT_IGNORED`, :data:`CONTEXT_IGNORED_DOTTED`);
+    two sweeps of one hash vary different knobs about the same setting
+    (:mod:`harness.knobs_front`). ``settings``: the value each varying axis takes in it, which
+    names the sweep's point that *is* the context (when the grid has one)."""
+    points = grid(spec)
+    constant = {a: points[0][a] for a in spec.axes if all(p[a] == points[0][a] for p in points)}
+    d = point_case(base, constant, "context", spec.engines)
+    dump = parse_case(yaml.safe_dump(d, sort_keys=False), "context.yaml").case.model_dump(
+        mode="json", by_alias=True)
+    for key in CONTEXT_IGNORED:
+        dump.pop(key, None)
+    for dotted in CONTEXT_IGNORED_DOTTED:
+        parent, _, leaf = dotted.rpartition(".")
+        holder = _get(dump, parent)
+        if isinstance(holder, dict):
+            holder.pop(leaf, None)
+    settings: dict[str, Scalar] = {}
+    for axis in spec.axes:
+        if axis in constant or axis == "engine":
+            continue
+        if axis == "stiffness_number":
+            # the inverse of point_case's E = (kn/P0) P0 / r_mean
+            diam = dump["packing"]["diameter"]
+            r_mean = 0.25 * (float(diam["d_min"]) + float(diam["d_max"]))
+            settings[axis] = float(dump["material"]["young"]) * r_mean / float(dump["protocol"]["pressure"])
+        else:
+            settings[axis] = _get(dump, axis)
+    digest = hashlib.sha256(json.dumps(dump, sort_keys=True).encode()).hexdigest()[:16]
+    return {"case_hash": digest, "settings": settings}
+
+
 def _one_numba_thread() -> None:
     """A worker process runs one point at a time on one core: numba's pool gets one thread. Set
     before numba starts its threads (numba refuses a change once they run), so only in a fresh
@@ -393,7 +434,7 @@ def run_sweep(path: Union[str, Path], out: Path, *, scheduler: Optional[str] = N
               "ensemble": None if spec.ensemble is None else spec.ensemble.model_dump(exclude_none=True),
               "points": results, "wall_time_s": wall,
               "scheduler": scheduler or f"local pool ({workers or os.cpu_count()} workers)",
-              "compute": compute_record(results, wall)}
+              "compute": compute_record(results, wall), "context": sweep_context(spec, base)}
     result["analysis"] = analyse(spec, results)
     write_json_atomic(sweep_dir / "sweep.json", checked(result, "sweep", sweep_dir / "sweep.json"))
     from harness.tables import sweep_table, write_csv

@@ -196,6 +196,15 @@ class SweepEnsemble(_Strict):
     level: float
 
 
+class SweepContext(_Strict):
+    """The setting a sweep's axes depart from (``harness.sweep.sweep_context``)."""
+
+    case_hash: str = Field(description="hash of the base case with the sweep's one-valued axes "
+                                       "applied, as validated, without name, engines, checks, "
+                                       "ensemble, packing seed, threads and checkpoint interval")
+    settings: dict[str, Scalar] = Field(description="varying axis -> its value in that case")
+
+
 class Sweep(ResultModel):
     """``sweep.json``: cost against accuracy over a grid of settings (``harness/sweep.py``)."""
 
@@ -215,6 +224,9 @@ class Sweep(ResultModel):
     wall_time_s: float = Field(description="the whole sweep [s]")
     scheduler: str
     compute: Optional[Compute] = None
+    context: Optional[SweepContext] = Field(
+        None, description="the setting the axes depart from; sweeps of one context_hash are "
+                          "combined by harness.knobs_front")
     analysis: SweepAnalysis
 
     @classmethod

@@ -397,3 +397,122 @@ def test_tiny_size_sweep_gets_a_finite_size_section(tmp_path):
     assert result["analysis"]["reference_point"]["settings"]["packing.n_particles"] == 200
     page = (tmp_path / "out" / "sweeps" / "knobs_tiny" / "report.html").read_text()
     assert "id='sweep-finite-size'" in page
+
+
+# ------------------------------------------------------------------ all knobs of a family
+def _family_sweep(tmp_path, name, axis, settings, ref, context, *, case_hash="h1"):
+    """A sweep over ``axis`` (value -> (offset from the reference, particle-steps)) with the
+    packings of PACKING shifted by each offset, and a recorded context."""
+    from harness.sweep_analysis import analyse as run_analysis
+
+    pts = []
+    for k, (value, (offset, ps)) in enumerate(settings.items()):
+        pts += _runs(f"{name}{k}", {axis: value}, _noisy(offset, 1e-5, 10 + k), ps=ps)
+    spec = _spec({axis: list(settings)}, {axis: ref}, tolerances=(0.0015, 0.0035, 0.01))
+    result = {"schema": "harness.sweep/2", "name": name, "description": "", "base": "b.yaml",
+              "axes": {axis: list(settings)}, "observables": [OBS],
+              "ensemble": {"seeds": list(range(1, 9)), "level": 0.01}, "points": pts,
+              "wall_time_s": 1.0, "scheduler": "local pool (1 workers)",
+              "context": {"case_hash": case_hash, "settings": {axis: context}},
+              "analysis": run_analysis(spec, pts)}
+    d = tmp_path / "sweeps" / name
+    d.mkdir(parents=True, exist_ok=True)
+    (d / "sweep.json").write_text(json.dumps(result))
+    return result
+
+
+def _family(tmp_path):
+    a = _family_sweep(tmp_path, "time_step_slow", "numerics.dt_factor",
+                      {0.05: (0.0, 8_000_000), 0.1: (0.001, 4_000_000), 0.4: (0.004, 1_000_000)},
+                      0.05, 0.1)
+    b = _family_sweep(tmp_path, "system_size", "packing.n_particles",
+                      {500: (0.007, 2_000_000), 1000: (0.002, 4_000_000), 4000: (0.0, 16_000_000)},
+                      4000, 1000)
+    return a, b
+
+
+def test_family_front_adds_the_context_bound_of_every_other_knob(tmp_path):
+    """Two sweeps about one context (dt_factor 0.1, N = 1000) with known offsets: every row's
+    combined bound is its own bound plus the other sweep's context bound, the context is listed
+    once, the front and the cheapest setting per tolerance follow the combined bounds, and a
+    sweep of another context or without one is not combined."""
+    from harness.knobs_front import context_group, families, family_fronts
+
+    a, b = _family(tmp_path)
+    other = _family_sweep(tmp_path, "physics", "material.rotation", {True: (0.0, 4_000_000),
+                                                                     False: (0.01, 3_000_000)},
+                          True, True, case_hash="h2")
+    old = dict(b, name="zz_old", context=None)
+    fams = families([b, other, a, old])
+    assert [[s["name"] for s in f["members"]] for f in fams] == [["system_size", "time_step_slow"]]
+    fam = family_fronts(fams[0])
+    assert fam["context"] == {"packing.n_particles": 1000, "numerics.dt_factor": 0.1}
+    assert fam["reference"] == {"packing.n_particles": 4000, "numerics.dt_factor": 0.05}
+    f = fam["fronts"][OBS]
+    ctx_a = context_group(a)["observables"][OBS]["error_bound"]
+    ctx_b = context_group(b)["observables"][OBS]["error_bound"]
+    assert abs(ctx_a - 0.001) < 5e-4 and abs(ctx_b - 0.002) < 5e-4
+    rows = {(r["sweep"], json.dumps(r["knobs"])): r for r in f["rows"]}
+    assert len(f["rows"]) == 5 and sum(r["context"] for r in f["rows"]) == 1
+    for (sweep, _), r in rows.items():
+        other_bound = ctx_a if sweep == "system_size" else ctx_b
+        assert r["error_bound"] == pytest.approx(r["own_error_bound"] + other_bound, rel=1e-12)
+    pareto = {k for k, r in rows.items() if r["pareto"]}
+    assert ("system_size", '{"packing.n_particles": 500}') not in pareto  # dearer, no better
+    assert ("time_step_slow", '{"numerics.dt_factor": 0.4}') in pareto
+    best = {r["tolerance"]: r["cheapest"] for r in f["recommendations"]}
+    assert best[0.01]["knobs"] == {"numerics.dt_factor": 0.4}
+    assert best[0.0035]["context"]
+    assert best[0.0015]["knobs"] == {"packing.n_particles": 4000}
+    rec = next(r for r in f["recommendations"] if r["tolerance"] == 0.01)
+    assert rec["cost_relative_to_context"] == pytest.approx(0.25)
+
+
+def test_knobs_page_and_readme_column_from_a_family(tmp_path):
+    """`harness report` writes sweeps/knobs.html for a family (its table and one front per
+    observable); the README table gets one column for it; without a family no page is written."""
+    from harness.cli import main as cli
+    from harness.knobs_table import readme_table
+    from harness.models import load_result
+
+    _family(tmp_path)
+    assert cli(["report", str(tmp_path)]) == 0
+    page = (tmp_path / "sweeps" / "knobs.html").read_text()
+    assert "id='knobs-cheapest'" in page and "knobs-front-h1-solid_fraction" in page
+    assert "triangle inequality" in page
+    sweeps = [load_result(tmp_path / "sweeps" / n / "sweep.json", "sweep")
+              for n in ("time_step_slow", "system_size")]
+    table = readme_table(sweeps)
+    head = table.splitlines()[0]
+    assert head.endswith("| all knobs of system_size + time_step_slow |")
+    line = next(x for x in table.splitlines() if x.startswith(f"| `{OBS}` | 0.01 |"))
+    assert line.split(" | ")[-1].startswith("dt_factor = 0.4 (`time_step_slow`): cost x0.25 of the context")
+    lone = tmp_path / "lone"
+    _family_sweep(lone, "time_step", "numerics.dt_factor", {0.05: (0.0, 2), 0.1: (0.001, 1)}, 0.05, 0.1)
+    assert cli(["report", str(lone)]) == 0 and not (lone / "sweeps" / "knobs.html").exists()
+
+
+def test_sweep_context_is_shared_by_the_knob_sweeps_about_one_setting(tmp_path):
+    """The slow time-step, size and physics sweeps turn their knobs about the demo at I = 1e-3
+    (one context hash, whose settings name a point of each grid); the demo-rate time-step sweep
+    has another; a default written out as a one-valued axis hashes as the default left implicit,
+    and so does a thread count (the threaded step is bitwise the serial one)."""
+    from harness.sweep import grid, load_sweep, sweep_context
+
+    ctx = {n: sweep_context(*load_sweep(ROOT / "cases" / "sweeps" / f"{n}.yaml"))
+           for n in ("time_step", "time_step_slow", "system_size", "physics")}
+    assert len({ctx[n]["case_hash"] for n in ("time_step_slow", "system_size", "physics")}) == 1
+    assert ctx["time_step"]["case_hash"] != ctx["physics"]["case_hash"]
+    assert ctx["system_size"]["settings"] == {"packing.n_particles": 1000}
+    assert ctx["time_step_slow"]["settings"] == {"numerics.dt_factor": 0.1, "numerics.variant": "exact"}
+    for n, c in ctx.items():
+        spec, _ = load_sweep(ROOT / "cases" / "sweeps" / f"{n}.yaml")
+        assert any(all(p[k] == v for k, v in c["settings"].items()) for p in grid(spec)), n
+    text = (ROOT / "cases" / "sweeps" / "system_size.yaml").read_text().replace(
+        "base: ../demo.yaml", f"base: {ROOT / 'cases' / 'demo.yaml'}")
+    plain, explicit = tmp_path / "plain.yaml", tmp_path / "explicit.yaml"
+    plain.write_text(text)
+    explicit.write_text(text.replace("  protocol.shear.inertial_number: [1.0e-3]\n",
+                                     "  protocol.shear.inertial_number: [1.0e-3]\n"
+                                     "  numerics.variant: [exact]\n  numerics.threads: [2]\n"))
+    assert sweep_context(*load_sweep(explicit)) == sweep_context(*load_sweep(plain))

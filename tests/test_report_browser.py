@@ -221,3 +221,30 @@ def test_committed_paper_report_states_each_observable(driver, case):
         assert li.is_displayed() and "Why:" in li.text and "measured:" in li.text
         assert li.get_attribute("data-verdict") in ("reproduced", "not reproduced", "partly reproduced")
     _screenshot(driver, case)
+
+
+def test_knobs_page_draws_every_front(driver, tmp_path):
+    """The all-knobs page of a family of two sweeps (tests/test_knobs.py's builder) opens
+    cleanly, draws one front per observable as an inline SVG and shows its cheapest-setting
+    table."""
+    from selenium.webdriver.common.by import By
+
+    from harness.models import load_result
+    from harness.report.knobs_report import write_knobs_report
+
+    spec = importlib.util.spec_from_file_location("_knobs_test_helpers",
+                                                  Path(__file__).with_name("test_knobs.py"))
+    knobs = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(knobs)
+    knobs._family(tmp_path)
+    sweeps = [load_result(p, "sweep") for p in sorted(tmp_path.glob("sweeps/*/sweep.json"))]
+    page = write_knobs_report(tmp_path / "sweeps", sweeps)
+    log = _open(driver, page)
+    assert not _severe(log), _severe(log)
+    fronts = driver.find_elements(By.CSS_SELECTOR, "figure.front")
+    assert [f.get_attribute("id") for f in fronts] == ["knobs-front-h1-solid_fraction"]
+    svg = fronts[0].find_element(By.TAG_NAME, "svg")
+    assert svg.is_displayed() and svg.size["width"] > 100 and svg.size["height"] > 100
+    rows = driver.find_elements(By.CSS_SELECTOR, "#knobs-cheapest tbody tr")
+    assert len(rows) == 3 and all(r.is_displayed() for r in rows)
+    _screenshot(driver, "knobs")

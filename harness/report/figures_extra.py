@@ -204,13 +204,14 @@ def fig_seeds(comparison: Optional[dict]) -> Optional[Fig]:
     return _finish(f, fig)
 
 
-def fig_pareto_front(front: list[dict], obs: str) -> str:
+def fig_pareto_front(front: list[dict], obs: str, salt: str = "") -> str:
     """Cost against the error of ``obs`` for every setting of a sweep, the Pareto front in red,
-    as an inline ``<svg>`` (its id salt is the observable's, so the fronts of one page keep apart
-    ids). Cost: seconds of stepping (particle-steps x ns per particle-step) when every row has
+    as an inline ``<svg>`` (its id salt is ``salt`` and the observable's, so the fronts of one
+    page keep apart ids). Cost: seconds of stepping (particle-steps x ns per particle-step) when every row has
     it, else particle-steps. Error: the error bound |d| + t se when the row has one (a bar down
     to |d|), else |d|; a zero error is drawn at the bottom of the axis. Hollow markers: settings
-    that change the physics (never on the front unless within errors)."""
+    that change the physics (never on the front unless within errors). Rows that name a
+    ``sweep`` (the combined fronts of :mod:`harness.knobs_front`) get one marker shape per sweep."""
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(5.0, 3.4))
@@ -224,21 +225,28 @@ def fig_pareto_front(front: list[dict], obs: str) -> str:
     floor = min(positive) / 3.0 if positive else 1e-16
     tops = [max(e, floor) for e in tops]
     lows = [max(r["error"], floor) for r in front]
+    # rows of several sweeps (the knobs page): one marker shape per sweep
+    sweeps = list(dict.fromkeys(r["sweep"] for r in front if r.get("sweep")))
+    shape = dict(zip(sweeps, "osD^vP*X"))
     for x, lo, hi, r in zip(xs, lows, tops, front):
         colour = "C3" if r["pareto"] else "C0"
         if hi > lo:
             ax.plot([x, x], [lo, hi], color=colour, lw=0.8, alpha=0.6)
         ax.scatter([x], [hi], s=18, c="white" if r.get("physics_changed") else colour,
-                   edgecolors=colour, linewidths=1.0, zorder=3)
+                   edgecolors=colour, linewidths=1.0, zorder=3, marker=shape.get(r.get("sweep"), "o"))
+    for name in sweeps if len(sweeps) > 1 else []:
+        ax.scatter([], [], s=18, c="grey", marker=shape[name], label=name)
     fr = sorted(((x, hi) for x, hi, r in zip(xs, tops, front) if r["pareto"]), key=lambda t: t[0])
     ax.plot([x for x, _ in fr], [y for _, y in fr], "C3-", lw=1, label="Pareto front")
     if any(r.get("physics_changed") for r in front):
         ax.scatter([], [], s=18, c="white", edgecolors="C0", label="physics changed")
     ax.set_xscale("log")
     ax.set_yscale("log")
+    # a span of about a decade labels some minor ticks too: small enough not to collide
+    ax.tick_params(axis="x", which="both", labelsize=6)
     ax.set_xlabel("cost (s of stepping per packing)" if timed else "cost (particle-steps)")
     bounded = any(r.get("error_bound") is not None for r in front)
     ax.set_ylabel(f"|{obs} - converged|" + (" + t se" if bounded else ""))
     ax.legend(fontsize=8)
     fig.tight_layout()
-    return svg_inline(fig, f"granulence-harness:front-{obs}")
+    return svg_inline(fig, f"granulence-harness:front-{salt}{obs}")
