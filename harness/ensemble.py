@@ -124,13 +124,13 @@ def _series(per_seed: list[dict], engine: str, observable: str) -> tuple[list, l
 
 
 def _spread(vals: list, ses: list) -> dict:
-    good = [s for s in ses if s is not None]
-    sd = float(np.std(vals, ddof=1)) if len(vals) >= 2 else None
-    rms = float(np.sqrt(np.mean(np.square(good)))) if good else None
+    from harness.stats import scatter_over_claimed
+
+    sd, rms, ratio = scatter_over_claimed(vals, ses)
     return {"n": len(vals), "mean": float(np.mean(vals)) if vals else None, "sd_across_seeds": sd,
             "stderr_of_mean": sd / math.sqrt(len(vals)) if sd is not None else None,
-            "rms_claimed_stderr": rms, "n_claimed_stderr": len(good),
-            "sd_over_rms_stderr": sd / rms if (sd is not None and rms) else None}
+            "rms_claimed_stderr": rms, "n_claimed_stderr": sum(s is not None for s in ses),
+            "sd_over_rms_stderr": ratio}
 
 
 def ensemble_checks(loaded: LoadedCase, per_seed: list[dict], engines: list[str]) -> list[dict]:

@@ -35,7 +35,7 @@ from typing import Optional
 
 import numpy as np
 
-from harness.stats import POOLED_TAU, pooled_stderrs
+from harness.stats import POOLED_TAU, pooled_stderrs, scatter_over_claimed
 
 SCHEMA = "harness.pooled_errors/1"
 #: Where ``--write`` puts the table, beside the sweep's sweep.json (its report reads it).
@@ -152,10 +152,7 @@ def _acf_at(rho: np.ndarray, unit: Optional[float]) -> dict:
 
 
 def _ratio(values: list[float], ses: list[float]) -> Optional[float]:
-    if len(values) < 3 or not ses:
-        return None
-    rms = math.sqrt(float(np.mean(np.square(ses))))
-    return float(np.std(values, ddof=1)) / rms if rms > 0 else None
+    return scatter_over_claimed(values, ses)[2] if len(values) >= 3 else None
 
 
 def ensemble_errors(sweep_dir: Path) -> dict:

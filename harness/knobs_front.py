@@ -56,11 +56,12 @@ def _matches(settings: dict, wanted: dict) -> bool:
 
 def context_group(sweep: dict) -> Optional[dict]:
     """The setting of ``sweep`` that is its context (an entry of ``analysis.groups``), or None
-    (no context recorded, a version-1 file without groups, or a grid without that point)."""
+    (no context recorded, a version-1 file without groups, a sweep that turns no knob, or a grid
+    without that point)."""
     ctx = sweep.get("context")
     groups = (sweep.get("analysis") or {}).get("groups")
-    if not ctx or not groups:
-        return None
+    if not ctx or not ctx["settings"] or not groups:
+        return None     # no context, a version-1 file, or a sweep of no knob (over seeds only)
     return next((g for g in groups if _matches(g["settings"], ctx["settings"])), None)
 
 

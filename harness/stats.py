@@ -125,6 +125,18 @@ def finite_or_none(x) -> Optional[float]:
     return x if math.isfinite(x) else None
 
 
+def scatter_over_claimed(values: Sequence[float], stderrs: Sequence[Optional[float]]
+                         ) -> tuple[Optional[float], Optional[float], Optional[float]]:
+    """(sd of ``values`` (ddof 1), rms of the claimed ``stderrs`` that are not None, sd / rms):
+    the test of error bars over independent repetitions (about 1 when they are right). Each is
+    None where undefined (fewer than 2 values, no standard error, a zero rms); callers set their
+    own minimum count."""
+    good = [x for x in stderrs if x is not None]
+    sd = float(np.std(values, ddof=1)) if len(values) >= 2 else None
+    rms = float(np.sqrt(np.mean(np.square(good)))) if good else None
+    return sd, rms, (sd / rms if sd is not None and rms else None)
+
+
 def t_quantile(p: float, dof: int) -> float:
     """Student t quantile (scipy)."""
     from scipy.stats import t

@@ -41,6 +41,7 @@ from harness.atomic import write_json_atomic
 from harness.case import EngineName, Ensemble, ObservableName
 from harness.caseio import CaseError, Problem, parse_case, parse_yaml, validate_model
 from harness.models import SWEEP_SCHEMA, checked
+from harness.stats import scatter_over_claimed
 # The page is drawn by the report package with the case reports' templates and stylesheet; the
 # names stay importable from here (harness report and callers of run_sweep use them).
 from harness.report.sweep_report import STABILITY_FILE, render_sweep_report, write_sweep_report
@@ -178,8 +179,8 @@ def sweep_context(spec: SweepSpec, base: dict) -> dict:
             holder.pop(leaf, None)
     settings: dict[str, Scalar] = {}
     for axis in spec.axes:
-        if axis in constant or axis == "engine":
-            continue
+        if axis in constant or axis == "engine" or axis in CONTEXT_IGNORED_DOTTED:
+            continue    # a seed (or thread) axis is no knob: it names no context point
         if axis == "stiffness_number":
             # the inverse of point_case's E = (kn/P0) P0 / r_mean
             diam = dump["packing"]["diameter"]
@@ -291,12 +292,10 @@ def scatter_against_stderr(result: dict) -> list[dict]:
                     bare += 1
             if len(vals) < 3:
                 continue
-            mean = sum(vals) / len(vals)
-            sd = (sum((x - mean) ** 2 for x in vals) / (len(vals) - 1)) ** 0.5
-            rms = (sum(x * x for x in ses) / len(ses)) ** 0.5
-            out.append({"observable": obs, "engine": engine, "n": len(vals), "mean": mean, "sd": sd,
-                        "rms_stderr": rms, "ratio": sd / rms if rms > 0 else None,
-                        "n_without_stderr": bare})
+            sd, rms, ratio = scatter_over_claimed(vals, ses)
+            out.append({"observable": obs, "engine": engine, "n": len(vals),
+                        "mean": sum(vals) / len(vals), "sd": sd, "rms_stderr": rms,
+                        "ratio": ratio, "n_without_stderr": bare})
     return out
 
 

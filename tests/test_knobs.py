@@ -516,3 +516,6 @@ def test_sweep_context_is_shared_by_the_knob_sweeps_about_one_setting(tmp_path):
                                      "  protocol.shear.inertial_number: [1.0e-3]\n"
                                      "  numerics.variant: [exact]\n  numerics.threads: [2]\n"))
     assert sweep_context(*load_sweep(explicit)) == sweep_context(*load_sweep(plain))
+    # a sweep over packings only turns no knob: no context point, never a family member
+    seeds = sweep_context(*load_sweep(ROOT / "cases" / "sweeps" / "seeds_slow.yaml"))
+    assert seeds == {"case_hash": ctx["physics"]["case_hash"], "settings": {}}
