@@ -77,7 +77,7 @@ def families(sweeps: list[dict]) -> list[dict]:
 
 def _knob_settings(sweep: dict, settings: dict) -> dict:
     """The axes of ``settings`` that vary in ``sweep`` (the knobs it turns)."""
-    return {k: v for k, v in settings.items() if len(sweep["axes"].get(k, [])) > 1}
+    return {k: v for k, v in settings.items() if len(set(sweep["axes"].get(k, []))) > 1}
 
 
 def observable_front(members: list[dict], obs: str) -> dict:

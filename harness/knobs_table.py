@@ -45,7 +45,7 @@ def _short(settings: dict) -> str:
 
 def _knobs(settings: dict, axes: dict) -> str:
     """The settings on the axes that vary in the sweep, short names: ``dt_factor = 0.7``."""
-    return _short({k: v for k, v in settings.items() if len(axes.get(k, [])) > 1}) or "the only setting"
+    return _short({k: v for k, v in settings.items() if len(set(axes.get(k, []))) > 1}) or "the only setting"
 
 
 def load_sweeps(directory: Union[str, Path], names: Optional[list[str]] = None) -> list[dict]:
@@ -92,7 +92,7 @@ def _cell(sweep: dict, obs: str, tol: float) -> str:
         return "none within it"
     text = _knobs(c["settings"], sweep["axes"])
     if c.get("status") == "reference" or (a.get("reference_point") or {}).get("case") == c["case"]:
-        return f"only the reference ({text})"
+        return "only the reference"
     if a.get("groups") is None:
         # a version-1 file has no physics labels and no error bars: never "cheaper at equal
         # accuracy" across a physics axis there
