@@ -519,3 +519,15 @@ def test_sweep_context_is_shared_by_the_knob_sweeps_about_one_setting(tmp_path):
     # a sweep over packings only turns no knob: no context point, never a family member
     seeds = sweep_context(*load_sweep(ROOT / "cases" / "sweeps" / "seeds_slow.yaml"))
     assert seeds == {"case_hash": ctx["physics"]["case_hash"], "settings": {}}
+
+
+def test_readme_knobs_table_is_generated_from_the_committed_sweeps():
+    """The README block is what the generator makes of reports/sweeps now (a stale table, or one
+    pasted by hand, fails here)."""
+    from harness.knobs_table import TABLE_END, TABLE_START, load_sweeps, readme_table
+
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    assert TABLE_START in text and TABLE_END in text, "README.md lacks the knobs-table markers"
+    block = text[text.index(TABLE_START) + len(TABLE_START):text.index(TABLE_END)].strip()
+    assert block == readme_table(load_sweeps(ROOT / "reports" / "sweeps")).strip(), \
+        "README's knobs table is stale: run python -m harness.knobs_table reports/sweeps --readme README.md"
