@@ -207,8 +207,8 @@ def fig_seeds(comparison: Optional[dict]) -> Optional[Fig]:
 def fig_pareto_front(front: list[dict], obs: str, salt: str = "") -> str:
     """Cost against the error of ``obs`` for every setting of a sweep, the Pareto front in red,
     as an inline ``<svg>`` (its id salt is ``salt`` and the observable's, so the fronts of one
-    page keep apart ids). Cost: seconds of stepping (particle-steps x ns per particle-step) when every row has
-    it, else particle-steps. Error: the error bound |d| + t se when the row has one (a bar down
+    page keep apart ids). Cost: seconds of stepping (particle-steps x ns per particle-step) when
+    every row has it, else particle-steps. Error: the error bound |d| + t se when the row has one (a bar down
     to |d|), else |d|; a zero error is drawn at the bottom of the axis. Hollow markers: settings
     that change the physics (never on the front unless within errors). Rows that name a
     ``sweep`` (the combined fronts of :mod:`harness.knobs_front`) get one marker shape per sweep."""
