@@ -247,4 +247,6 @@ def test_knobs_page_draws_every_front(driver, tmp_path):
     assert svg.is_displayed() and svg.size["width"] > 100 and svg.size["height"] > 100
     rows = driver.find_elements(By.CSS_SELECTOR, "#knobs-cheapest tbody tr")
     assert len(rows) == 3 and all(r.is_displayed() for r in rows)
+    added = driver.find_elements(By.CSS_SELECTOR, "#knobs-added tbody tr td")
+    assert [c.text for c in added][:1] == ["solid_fraction"] and len(added) == 4
     _screenshot(driver, "knobs")

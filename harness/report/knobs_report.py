@@ -8,7 +8,7 @@ derived from the sweeps' ``sweep.json`` alone, so it re-renders byte for byte.
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional, Union
 
@@ -27,8 +27,8 @@ class FamilyView:
     reference: str          # JSON of every member's knob at its reference
     assumption: str
     cheapest: Table
+    added: Table            # per observable, the context's bound in each member
     fronts: list[Front]
-    left_out: list[str] = field(default_factory=list)
 
 
 @dataclass
@@ -62,6 +62,19 @@ def cheapest_table(fam: dict) -> Table:
                  "no observable has an error bound in two sweeps of this family")
 
 
+def added_table(fam: dict) -> Table:
+    """Per observable: the context point's error bound in each member sweep (what a setting of
+    one sweep has added for every other sweep's knob), and the members left out."""
+    rows = []
+    for obs, f in fam["fronts"].items():
+        bounds = f["context_error_bound"]
+        rows.append(row(cell(obs), *[cell(f"{bounds[n]:.3g}" if n in bounds else "-", "num")
+                                     for n in fam["sweeps"]],
+                        cell("; ".join(f["left_out"]), "note")))
+    return Table(["observable"] + [f"context's bound in {n}" for n in fam["sweeps"]] + ["left out"],
+                 rows, "knobs-added", "no observable has an error bound in two sweeps of this family")
+
+
 def knobs_view(families: list[dict]) -> KnobsView:
     """What the page says of ``families`` (each from :func:`harness.knobs_front.family_fronts`)."""
     from harness.report.figures_extra import fig_pareto_front
@@ -72,11 +85,10 @@ def knobs_view(families: list[dict]) -> KnobsView:
         out.append(FamilyView(
             id=f"family-{fam['case_hash']}", sweeps=", ".join(fam["sweeps"]),
             context=json.dumps(fam["context"]), reference=json.dumps(fam["reference"]),
-            assumption=fam["assumption"], cheapest=cheapest_table(fam),
+            assumption=fam["assumption"], cheapest=cheapest_table(fam), added=added_table(fam),
             fronts=[Front(f"knobs-front-{fam['case_hash']}-{obs}", obs,
                           fig_pareto_front(f["rows"], obs, salt))
-                    for obs, f in fam["fronts"].items() if f["rows"]],
-            left_out=[x for f in fam["fronts"].values() for x in f["left_out"]]))
+                    for obs, f in fam["fronts"].items() if f["rows"]]))
     return KnobsView(out)
 
 
