@@ -277,6 +277,11 @@ class Numerics(_Model):
     variant: Literal["exact", "fast"] = Field(
         "exact", description="Reference engine arithmetic: 'exact' mirrors YADE (no fastmath), 'fast' allows fastmath.")
     threads: int = Field(1, ge=1, le=256, description="numba threads of the reference engine [-].")
+    beyond_linear_bound: bool = Field(
+        False, description="Accept dt_factor at or above the leapfrog linear bound, to measure what "
+                           "a step between it and the measured bound (python -m harness.stability) "
+                           "does to the observables; a run that blows up stops with an error. Only "
+                           "validation reads it: it is not part of the case's identity.")
     output: Output = Field(description="Frame output.")
     checkpoint_every_s: PositiveFloat = Field(300.0, description="Wall time between checkpoints [s].")
 

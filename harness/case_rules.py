@@ -97,11 +97,12 @@ def cross_field_problems(case: Case) -> list[tuple[tuple, str]]:
             out.append((("protocol", "shear", "strain_rate_max"), "not used with volume: fixed; remove it"))
 
     bound = dt_factor_bound(m)
-    if nu.dt_factor >= bound:
+    if nu.dt_factor >= bound and not nu.beyond_linear_bound:
         out.append((("numerics", "dt_factor"),
                     f"must be < {bound:.4f}, the leapfrog stability bound for poisson={m.poisson:g}"
                     f"{'' if m.rotation else ' without rotation'} "
-                    f"(found {nu.dt_factor:g}); typical values are 0.05-0.3"))
+                    f"(found {nu.dt_factor:g}); typical values are 0.05-0.3 (set "
+                    "numerics.beyond_linear_bound: true to measure a larger step)"))
 
     o = nu.output
     if (o.frame_steps is None) == (o.frame_strain is None):

@@ -95,8 +95,25 @@ HASH_NEUTRAL_DEFAULTS: dict[tuple[str, ...], object] = {
 }
 
 
-def _canonical(case: Case) -> dict:
-    d = case.model_dump(mode="json")
+#: Fields only validation reads (a permission, not a setting): never part of a case's identity,
+#: so a sweep may grant one to every point without renaming its finished runs.
+VALIDATION_ONLY: tuple[tuple[str, ...], ...] = (("numerics", "beyond_linear_bound"),)
+
+
+def drop_paths(d: dict, paths) -> dict:
+    """``d`` without the nested keys ``paths`` (tuples of keys; absent ones are ignored), in place."""
+    for path in paths:
+        parent = d
+        for key in path[:-1]:
+            parent = parent.get(key) if isinstance(parent, dict) else None
+        if isinstance(parent, dict):
+            parent.pop(path[-1], None)
+    return d
+
+
+def canonical_case(case: Case) -> dict:
+    """The validated case as the JSON dict its hash is taken of (:func:`case_hash`)."""
+    d = drop_paths(case.model_dump(mode="json"), VALIDATION_ONLY)
     for path, default in HASH_NEUTRAL_DEFAULTS.items():
         parent = d
         for key in path[:-1]:
@@ -109,7 +126,7 @@ def _canonical(case: Case) -> dict:
 def case_hash(case: Case) -> str:
     """sha256 of the canonical JSON of the validated case: formatting and comments do not count,
     nor do later-added fields left at their neutral default (:data:`HASH_NEUTRAL_DEFAULTS`)."""
-    canon = json.dumps(_canonical(case), sort_keys=True, separators=(",", ":"))
+    canon = json.dumps(canonical_case(case), sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(canon.encode()).hexdigest()
 
 

@@ -39,7 +39,8 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from harness.atomic import write_json_atomic
 from harness.case import EngineName, Ensemble, ObservableName
-from harness.caseio import CaseError, Problem, parse_case, parse_yaml, validate_model
+from harness.caseio import (VALIDATION_ONLY, CaseError, Problem, canonical_case, drop_paths,
+                            parse_case, parse_yaml, validate_model)
 from harness.models import SWEEP_SCHEMA, checked
 from harness.stats import scatter_over_claimed
 # The page is drawn by the report package with the case reports' templates and stylesheet; the
@@ -117,7 +118,9 @@ def point_case(base: dict, settings: dict[str, Scalar], sweep: str, engines: lis
             _set(d, "material.young", float(value) * float(_get(d, "protocol.pressure")) / r_mean)
         else:
             _set(d, axis, value)
-    canon = json.dumps({k: v for k, v in d.items() if k not in ("name", "description")}, sort_keys=True)
+    # a validation-only field (a permission) does not rename the point: its finished runs stay
+    named = drop_paths(copy.deepcopy(d), VALIDATION_ONLY)
+    canon = json.dumps({k: v for k, v in named.items() if k not in ("name", "description")}, sort_keys=True)
     digest = hashlib.sha256(canon.encode()).hexdigest()[:10]
     d["name"] = f"{sweep}-{digest}"
     d["description"] = "sweep point: " + ", ".join(f"{k}={v}" for k, v in settings.items())
@@ -159,24 +162,22 @@ CONTEXT_IGNORED_DOTTED = ("packing.seed", "numerics.threads", "numerics.checkpoi
 
 def sweep_context(spec: SweepSpec, base: dict) -> dict:
     """The setting a sweep's axes depart from (``sweep.json``'s ``context``): the base case with
-    every axis that takes one value at all points applied. ``case_hash`` hashes that case as
-    validated (so a default left implicit and one written out hash alike) without the fields that
-    do not change what a run measures (:data:`CONTEXT_IGNORED`, :data:`CONTEXT_IGNORED_DOTTED`);
+    every axis that takes one value at all points applied. ``case_hash`` hashes that case's
+    canonical form (:func:`harness.caseio.canonical_case`: as validated, so a default left implicit
+    and one written out hash alike) without the fields that do not change what a run measures
+    (:data:`CONTEXT_IGNORED`, :data:`CONTEXT_IGNORED_DOTTED`);
     two sweeps of one hash vary different knobs about the same setting
     (:mod:`harness.knobs_front`). ``settings``: the value each varying axis takes in it, which
     names the sweep's point that *is* the context (when the grid has one)."""
     points = grid(spec)
     constant = {a: points[0][a] for a in spec.axes if all(p[a] == points[0][a] for p in points)}
     d = point_case(base, constant, "context", spec.engines)
-    dump = parse_case(yaml.safe_dump(d, sort_keys=False), "context.yaml").case.model_dump(
-        mode="json", by_alias=True)
-    for key in CONTEXT_IGNORED:
-        dump.pop(key, None)
-    for dotted in CONTEXT_IGNORED_DOTTED:
-        parent, _, leaf = dotted.rpartition(".")
-        holder = _get(dump, parent)
-        if isinstance(holder, dict):
-            holder.pop(leaf, None)
+    case = parse_case(yaml.safe_dump(d, sort_keys=False), "context.yaml").case
+    dump = case.model_dump(mode="json", by_alias=True)     # every value, for the settings
+    ignored = [(k,) for k in CONTEXT_IGNORED] + [tuple(k.split(".")) for k in CONTEXT_IGNORED_DOTTED]
+    # the hash of the case's own canonical form (a field added to the schema later, left at its
+    # neutral default, and a validation-only one do not count), less what a run does not measure
+    canon = drop_paths(canonical_case(case), ignored)
     settings: dict[str, Scalar] = {}
     for axis in spec.axes:
         if axis in constant or axis == "engine" or axis in CONTEXT_IGNORED_DOTTED:
@@ -188,7 +189,7 @@ def sweep_context(spec: SweepSpec, base: dict) -> dict:
             settings[axis] = float(dump["material"]["young"]) * r_mean / float(dump["protocol"]["pressure"])
         else:
             settings[axis] = _get(dump, axis)
-    digest = hashlib.sha256(json.dumps(dump, sort_keys=True).encode()).hexdigest()[:16]
+    digest = hashlib.sha256(json.dumps(canon, sort_keys=True).encode()).hexdigest()[:16]
     return {"case_hash": digest, "settings": settings}
 
 

@@ -147,6 +147,21 @@ def test_dt_factor_above_stability_bound():
     assert "< 1.1547" in msg and "1.3" in msg
 
 
+def test_beyond_linear_bound_is_a_permission_not_an_identity():
+    """numerics.beyond_linear_bound lets a step above the linear bound through (the refusal
+    names it), and does not change the case's hash: a sweep that grants it keeps its runs."""
+    text = replace_line(GOOD, "dt_factor: 0.1", "dt_factor: 1.7")
+    [(_, _, msg)] = problems(text)
+    assert "numerics.beyond_linear_bound: true" in msg
+    allowed = parse_case(text.replace("  dt_factor: 1.7\n", "  dt_factor: 1.7\n  beyond_linear_bound: true\n"),
+                         "x.yaml")
+    assert allowed.case.numerics.beyond_linear_bound and allowed.case.numerics.dt_factor == 1.7
+    plain = parse_case(GOOD, "x.yaml")
+    granted = parse_case(GOOD.replace("  dt_factor: 0.1\n", "  dt_factor: 0.1\n  beyond_linear_bound: true\n"),
+                         "x.yaml")
+    assert granted.hash == plain.hash
+
+
 def test_frictionless_bound_is_sqrt2():
     text = replace_line(GOOD, "dt_factor: 0.1", "dt_factor: 1.3")
     text = replace_line(text, "friction_coefficient: 0.5", "friction_coefficient: 0.0")

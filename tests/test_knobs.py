@@ -222,16 +222,23 @@ def test_harness_validate_checks_sweep_files(tmp_path, capsys):
 def test_shipped_knob_sweeps_validate_and_estimate():
     from harness.sweep import estimate
 
-    expect = {"time_step": (256, 16), "time_step_slow": (128, 8), "system_size": (48, 8),
+    expect = {"time_step": (352, 16), "time_step_slow": (192, 8), "system_size": (48, 8),
               "physics": (24, 8)}
     for name, (runs, seeds) in expect.items():
         spec, base = load_sweep(ROOT / "cases" / "sweeps" / f"{name}.yaml")
         assert len(spec.ensemble.seed_list(0)) == seeds
         e = estimate(spec, base)
         assert e["n_runs"] == runs and e["stepping_s"]["reference"] > 0
-    spec, _ = load_sweep(ROOT / "cases" / "sweeps" / "time_step.yaml")
-    values = spec.axes["numerics.dt_factor"]
-    assert len(values) >= 5 and min(values) == 0.02 and max(values) < 2.0 / 1.5 ** 0.5
+    # from 0.02 past the linear bound up to (not beyond) the measured one, friction and rotation
+    # on, no damping (reports/stability.json)
+    stability = json.loads((ROOT / "reports" / "stability.json").read_text())
+    measured = next(r["critical"] for r in stability["critical_dt"]
+                    if r["rotation_and_friction"] and r["damping"] == 0.0)
+    for name in ("time_step", "time_step_slow"):
+        spec, _ = load_sweep(ROOT / "cases" / "sweeps" / f"{name}.yaml")
+        values = spec.axes["numerics.dt_factor"]
+        assert len(values) >= 5 and min(values) == 0.02
+        assert 2.0 / 1.5 ** 0.5 < max(values) < measured
 
 
 def test_version_1_sweep_files_read_as_version_2():
@@ -531,3 +538,22 @@ def test_readme_knobs_table_is_generated_from_the_committed_sweeps():
     block = text[text.index(TABLE_START) + len(TABLE_START):text.index(TABLE_END)].strip()
     assert block == readme_table(load_sweeps(ROOT / "reports" / "sweeps")).strip(), \
         "README's knobs table is stale: run python -m harness.knobs_table reports/sweeps --readme README.md"
+
+
+def test_granting_beyond_linear_bound_renames_no_point(tmp_path):
+    """The time-step sweeps grant numerics.beyond_linear_bound to every point (steps up to 1.7 and
+    2.0); the points below the bound keep the names they had without it, so their runs are
+    reused."""
+    from harness.sweep import planned_runs
+
+    path = ROOT / "cases" / "sweeps" / "time_step.yaml"
+    spec, base = load_sweep(path)
+    assert spec.axes["numerics.beyond_linear_bound"] == [True] and max(spec.axes["numerics.dt_factor"]) > 1.155
+    text = path.read_text().replace("  numerics.beyond_linear_bound: [true]\n", "").replace(
+        ", 1.3, 1.5, 1.7]", "]").replace("base: ../demo.yaml", f"base: {ROOT / 'cases' / 'demo.yaml'}")
+    bare = tmp_path / "time_step_bare.yaml"
+    bare.write_text(text)
+    spec0, base0 = load_sweep(bare)
+    granted = {r["point"] for r in planned_runs(spec, base, Path("."))}
+    without = {r["point"] for r in planned_runs(spec0, base0, Path("."))}
+    assert len(without) == 16 and without < granted
