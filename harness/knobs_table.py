@@ -121,7 +121,9 @@ def _family_cell(fam: dict, obs: str, tol: float) -> str:
     knobs = "the context" if c["context"] else _short(c["knobs"])
     rel = rec["cost_relative_to_context"]
     text = f"{knobs} (`{c['sweep']}`): " + (f"cost x{rel:.2g} of the context, " if rel else "")
-    text += f"error <= {c['error_bound']:.2g}"
+    # a bound of 0: the sweep's own reference, with the context the reference of every other
+    text += (f"error <= {c['error_bound']:.2g}" if c["error_bound"] > 0 else
+             "the overall reference, nothing cheaper within it")
     return text + (", physics changed (agrees within errors)" if c["physics_changed"] else "")
 
 
