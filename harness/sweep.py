@@ -123,7 +123,10 @@ def point_case(base: dict, settings: dict[str, Scalar], sweep: str, engines: lis
     canon = json.dumps({k: v for k, v in named.items() if k not in ("name", "description")}, sort_keys=True)
     digest = hashlib.sha256(canon.encode()).hexdigest()[:10]
     d["name"] = f"{sweep}-{digest}"
-    d["description"] = "sweep point: " + ", ".join(f"{k}={v}" for k, v in settings.items())
+    # the description is part of the case (and of its hash): a validation-only axis stays out
+    permissions = {".".join(p) for p in VALIDATION_ONLY}
+    d["description"] = "sweep point: " + ", ".join(f"{k}={v}" for k, v in settings.items()
+                                                   if k not in permissions)
     d["tier"] = d.get("tier", "validation")
     d["checks"] = {}
     return d

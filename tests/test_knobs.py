@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from harness.caseio import CaseError
+from harness.caseio import CaseError, parse_case
 from harness.ensemble import paired
 from harness.finite_size import fit, smallest_size
 from harness.sweep import SweepSpec, load_sweep, run_sweep
@@ -557,3 +557,11 @@ def test_granting_beyond_linear_bound_renames_no_point(tmp_path):
     granted = {r["point"] for r in planned_runs(spec, base, Path("."))}
     without = {r["point"] for r in planned_runs(spec0, base0, Path("."))}
     assert len(without) == 16 and without < granted
+    # and each run's case hash (what a cached summary is matched on) is the one it had
+
+    def hashes(s, b):
+        return {r["task"][1]: parse_case(r["task"][0], r["task"][1]).hash
+                for r in planned_runs(s, b, Path("."))}
+
+    old, new = hashes(spec0, base0), hashes(spec, base)
+    assert len(old) == 256 and all(new[name] == h for name, h in old.items())
