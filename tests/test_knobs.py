@@ -222,7 +222,7 @@ def test_harness_validate_checks_sweep_files(tmp_path, capsys):
 def test_shipped_knob_sweeps_validate_and_estimate():
     from harness.sweep import estimate
 
-    expect = {"time_step": (352, 16), "time_step_slow": (192, 8), "system_size": (48, 8),
+    expect = {"time_step": (320, 16), "time_step_slow": (160, 8), "system_size": (48, 8),
               "physics": (24, 8)}
     for name, (runs, seeds) in expect.items():
         spec, base = load_sweep(ROOT / "cases" / "sweeps" / f"{name}.yaml")
@@ -238,7 +238,7 @@ def test_shipped_knob_sweeps_validate_and_estimate():
         spec, _ = load_sweep(ROOT / "cases" / "sweeps" / f"{name}.yaml")
         values = spec.axes["numerics.dt_factor"]
         assert len(values) >= 5 and min(values) == 0.02
-        assert 2.0 / 1.5 ** 0.5 < max(values) < measured
+        assert 2.0 / 3.0 ** 0.5 < max(values) < measured   # past the linear bound 1.1547
 
 
 def test_version_1_sweep_files_read_as_version_2():
@@ -541,16 +541,15 @@ def test_readme_knobs_table_is_generated_from_the_committed_sweeps():
 
 
 def test_granting_beyond_linear_bound_renames_no_point(tmp_path):
-    """The time-step sweeps grant numerics.beyond_linear_bound to every point (steps up to 1.7 and
-    2.0); the points below the bound keep the names they had without it, so their runs are
-    reused."""
+    """The time-step sweeps grant numerics.beyond_linear_bound to every point (steps 1.3 and 1.5);
+    the points below the bound keep the names they had without it, so their runs are reused."""
     from harness.sweep import planned_runs
 
     path = ROOT / "cases" / "sweeps" / "time_step.yaml"
     spec, base = load_sweep(path)
     assert spec.axes["numerics.beyond_linear_bound"] == [True] and max(spec.axes["numerics.dt_factor"]) > 1.155
     text = path.read_text().replace("  numerics.beyond_linear_bound: [true]\n", "").replace(
-        ", 1.3, 1.5, 1.7]", "]").replace("base: ../demo.yaml", f"base: {ROOT / 'cases' / 'demo.yaml'}")
+        ", 1.3, 1.5]", "]").replace("base: ../demo.yaml", f"base: {ROOT / 'cases' / 'demo.yaml'}")
     bare = tmp_path / "time_step_bare.yaml"
     bare.write_text(text)
     spec0, base0 = load_sweep(bare)

@@ -4,26 +4,26 @@
 #
 # The bound: as in time_step.yaml (validation: dt_factor < sqrt(2/(3 poisson)) = 1.1547 unless
 # numerics.beyond_linear_bound, granted here; measured 2.20 with friction and rotation, no
-# damping: reports/stability.json, critical_dt), so the steps go on to 1.3, 1.5, 1.7 and 2.0.
-# At I = 1e-3 one step of dt_factor 2.0 is 2.3e-5 strain, so the demo's alpha window [1e-4, 0.1]
-# fits every step.
+# damping: reports/stability.json, critical_dt), so the steps go on to 1.3 and 1.5 (at 1.7 the
+# preparation does not settle: time_step.yaml). At I = 1e-3 one step of dt_factor 1.5 is 1.7e-5
+# strain, so the demo's alpha window [1e-4, 0.1] fits every step.
 #
-# Compute (`--estimate`; 40 ns per particle-step on one free core): 192 runs (12 steps x 2
-# flavours x 8 packings), 2.6e11 particle-steps = 10400 s of stepping (dt_factor 0.02: 8.7 M
-# steps, 350 s per run; 2.0: 87 k steps); with ~8 s of preparation and analysis per run about
-# 3.3 core-hours, 1.7 hours on 2 workers. Interrupted, a rerun reuses every finished run.
+# Compute (`--estimate`; 40 ns per particle-step on one free core): 160 runs (10 steps x 2
+# flavours x 8 packings), 2.6e11 particle-steps = 10300 s of stepping (dt_factor 0.02: 8.7 M
+# steps, 350 s per run; 1.5: 117 k steps); with ~8 s of preparation and analysis per run about
+# 3.2 core-hours, 1.7 hours on 2 workers. Interrupted, a rerun reuses every finished run.
 name: time_step_slow
 description: >
   The demo case at inertial number 1e-3 (1000 discs, diameters in [1, 3], mu = 0.5, P0 = 10,
-  kn/P0 = 1e3, strain 2) at twelve time steps from dt_factor 0.02 to 2.0 (past the linear bound
+  kn/P0 = 1e3, strain 2) at ten time steps from dt_factor 0.02 to 1.5 (past the linear bound
   1.155) and in the exact and fast (fastmath) flavours, each on the eight packings 201-208: every observable's paired
   difference from the finest exact step with its between-seed error, and the cost.
 base: ../demo.yaml
 engines: [reference]
 axes:
-  numerics.dt_factor: [0.02, 0.05, 0.1, 0.2, 0.4, 0.7, 1.0, 1.1, 1.3, 1.5, 1.7, 2.0]
+  numerics.dt_factor: [0.02, 0.05, 0.1, 0.2, 0.4, 0.7, 1.0, 1.1, 1.3, 1.5]
   numerics.variant: [exact, fast]
-  # lets validation accept the steps from the linear bound 1.155 up to the measured 2.20 (a
+  # lets validation accept 1.3 and 1.5, past the linear bound 1.155 and below the measured 2.20 (a
   # permission, not a setting: it renames no point, so the finished runs are reused)
   numerics.beyond_linear_bound: [true]
   protocol.shear.inertial_number: [1.0e-3]
