@@ -58,11 +58,12 @@ def test_ensemble_section_errors_name_the_line_and_field():
 
 def test_cases_without_ensemble_keep_their_hash_and_seeds_make_one_case_each():
     loaded = load_case(ROOT / "cases" / "demo.yaml")
-    from harness.caseio import HASH_NEUTRAL_DEFAULTS
+    from harness.caseio import HASH_NEUTRAL_DEFAULTS, VALIDATION_ONLY
 
     d = loaded.case.model_dump(mode="json")
     assert d["ensemble"] is None and HASH_NEUTRAL_DEFAULTS[("ensemble",)] is None
-    for path in HASH_NEUTRAL_DEFAULTS:     # later-added fields at their defaults do not count
+    # later-added fields at their defaults, and permissions, do not count
+    for path in (*HASH_NEUTRAL_DEFAULTS, *VALIDATION_ONLY):
         parent = d
         for key in path[:-1]:
             parent = parent[key]

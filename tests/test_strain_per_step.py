@@ -89,13 +89,13 @@ def test_the_new_field_leaves_existing_hashes_alone():
     import hashlib
     import json
 
-    from harness.caseio import HASH_NEUTRAL_DEFAULTS, case_hash
+    from harness.caseio import HASH_NEUTRAL_DEFAULTS, VALIDATION_ONLY, case_hash
 
     loaded = parse_case(GOOD, "x.yaml")
     assert ("numerics", "strain_per_step") in HASH_NEUTRAL_DEFAULTS
     d = loaded.case.model_dump(mode="json")
     assert d["numerics"]["strain_per_step"] is None          # the field is in the model ...
-    for path in HASH_NEUTRAL_DEFAULTS:
+    for path in (*HASH_NEUTRAL_DEFAULTS, *VALIDATION_ONLY):   # a permission never counts
         parent = d
         for key in path[:-1]:
             parent = parent[key]
