@@ -13,7 +13,7 @@ import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Union, get_args, get_origin
+from typing import Any, Optional, Union, get_args, get_origin
 
 import yaml
 from pydantic import BaseModel, ValidationError
@@ -100,13 +100,18 @@ HASH_NEUTRAL_DEFAULTS: dict[tuple[str, ...], object] = {
 VALIDATION_ONLY: tuple[tuple[str, ...], ...] = (("numerics", "beyond_linear_bound"),)
 
 
+def _parent(d: dict, path: tuple[str, ...]) -> Optional[dict]:
+    """The dict that holds the last key of ``path`` in ``d``, or None where the path breaks."""
+    for key in path[:-1]:
+        d = d.get(key) if isinstance(d, dict) else None
+    return d if isinstance(d, dict) else None
+
+
 def drop_paths(d: dict, paths) -> dict:
     """``d`` without the nested keys ``paths`` (tuples of keys; absent ones are ignored), in place."""
     for path in paths:
-        parent = d
-        for key in path[:-1]:
-            parent = parent.get(key) if isinstance(parent, dict) else None
-        if isinstance(parent, dict):
+        parent = _parent(d, path)
+        if parent is not None:
             parent.pop(path[-1], None)
     return d
 
@@ -115,10 +120,8 @@ def canonical_case(case: Case) -> dict:
     """The validated case as the JSON dict its hash is taken of (:func:`case_hash`)."""
     d = drop_paths(case.model_dump(mode="json"), VALIDATION_ONLY)
     for path, default in HASH_NEUTRAL_DEFAULTS.items():
-        parent = d
-        for key in path[:-1]:
-            parent = parent.get(key) if isinstance(parent, dict) else None
-        if isinstance(parent, dict) and path[-1] in parent and parent[path[-1]] == default:
+        parent = _parent(d, path)
+        if parent is not None and path[-1] in parent and parent[path[-1]] == default:
             del parent[path[-1]]
     return d
 

@@ -67,12 +67,15 @@ def context_group(sweep: dict) -> Optional[dict]:
 
 def families(sweeps: list[dict]) -> list[dict]:
     """The families of two or more members among ``sweeps`` (validated ``sweep.json`` dicts), in
-    the order of their first member by name; each ``{"case_hash", "members": [sweep...]}``."""
-    by_hash: dict[str, list[dict]] = {}
+    the order of their first member by name; each ``{"case_hash", "members": [sweep...],
+    "contexts": {name: context group}}`` (each member's :func:`context_group`, found once)."""
+    by_hash: dict[str, list[tuple[dict, dict]]] = {}
     for s in sorted(sweeps, key=lambda s: s["name"]):
-        if context_group(s) is not None:
-            by_hash.setdefault(s["context"]["case_hash"], []).append(s)
-    return [{"case_hash": h, "members": m} for h, m in by_hash.items() if len(m) >= 2]
+        g = context_group(s)
+        if g is not None:
+            by_hash.setdefault(s["context"]["case_hash"], []).append((s, g))
+    return [{"case_hash": h, "members": [s for s, _ in m], "contexts": {s["name"]: g for s, g in m}}
+            for h, m in by_hash.items() if len(m) >= 2]
 
 
 def _knob_settings(sweep: dict, settings: dict) -> dict:
@@ -80,14 +83,15 @@ def _knob_settings(sweep: dict, settings: dict) -> dict:
     return {k: v for k, v in settings.items() if len(set(sweep["axes"].get(k, []))) > 1}
 
 
-def observable_front(members: list[dict], obs: str) -> dict:
-    """The combined front of one observable over the members that have it (module docstring)."""
+def observable_front(members: list[dict], contexts: dict[str, dict], obs: str) -> dict:
+    """The combined front of one observable over the members that have it (module docstring);
+    ``contexts``: each member's context group, by name (:func:`families`)."""
     base: dict[str, dict] = {}
     left_out: list[str] = []
     for s in members:
         if obs not in s["observables"]:
             continue
-        d = context_group(s)["observables"].get(obs) or {}
+        d = contexts[s["name"]]["observables"].get(obs) or {}
         if d.get("error_bound") is None:
             left_out.append(f"{s['name']}: its context point has no error bound for {obs} "
                             f"({d.get('status', 'no value')})")
@@ -98,7 +102,7 @@ def observable_front(members: list[dict], obs: str) -> dict:
     for k, s in enumerate(used):
         others_bound = sum(b["error_bound"] for n, b in base.items() if n != s["name"])
         others_error = sum(b["error"] for n, b in base.items() if n != s["name"])
-        ctx = context_group(s)
+        ctx = contexts[s["name"]]
         for r in s["analysis"]["fronts"].get(obs, []):
             if not r.get("eligible", True) or r.get("error_bound") is None or r.get("cost_s") is None:
                 continue
@@ -150,7 +154,7 @@ def family_fronts(family: dict) -> dict:
     fronts = {}
     for obs in observables:
         if sum(obs in s["observables"] for s in members) >= 2:
-            f = observable_front(members, obs)
+            f = observable_front(members, family["contexts"], obs)
             if len(f["members"]) >= 2:
                 fronts[obs] = f
     costs = [r["cost_s"] for f in fronts.values() for r in f["rows"] if r["context"]]

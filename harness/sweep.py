@@ -104,6 +104,16 @@ def _get(d: dict, dotted: str, default: Any = None) -> Any:
     return cur
 
 
+def _mean_radius(diameter: dict) -> float:
+    """Mean radius of a uniform diameter distribution (a case's ``packing.diameter``; the
+    schema's defaults where a field is absent) [length]."""
+    return 0.25 * (float(diameter.get("d_min", 1.0)) + float(diameter.get("d_max", 3.0)))
+
+
+#: the validation-only fields as dotted axis names (:data:`harness.caseio.VALIDATION_ONLY`)
+PERMISSION_AXES = frozenset(".".join(p) for p in VALIDATION_ONLY)
+
+
 def point_case(base: dict, settings: dict[str, Scalar], sweep: str, engines: list[str]) -> dict:
     """The case dict of one point (its ``engines`` are the point's engine axis value or ``engines``)."""
     d = copy.deepcopy(base)
@@ -113,8 +123,7 @@ def point_case(base: dict, settings: dict[str, Scalar], sweep: str, engines: lis
             continue
         elif axis == "stiffness_number":
             # kn of two mean discs is E r_mean: E = (kn/P0) P0 / r_mean
-            diam = _get(d, "packing.diameter", {}) or {}
-            r_mean = 0.25 * (float(diam.get("d_min", 1.0)) + float(diam.get("d_max", 3.0)))
+            r_mean = _mean_radius(_get(d, "packing.diameter", {}) or {})
             _set(d, "material.young", float(value) * float(_get(d, "protocol.pressure")) / r_mean)
         else:
             _set(d, axis, value)
@@ -124,9 +133,8 @@ def point_case(base: dict, settings: dict[str, Scalar], sweep: str, engines: lis
     digest = hashlib.sha256(canon.encode()).hexdigest()[:10]
     d["name"] = f"{sweep}-{digest}"
     # the description is part of the case (and of its hash): a validation-only axis stays out
-    permissions = {".".join(p) for p in VALIDATION_ONLY}
     d["description"] = "sweep point: " + ", ".join(f"{k}={v}" for k, v in settings.items()
-                                                   if k not in permissions)
+                                                   if k not in PERMISSION_AXES)
     d["tier"] = d.get("tier", "validation")
     d["checks"] = {}
     return d
@@ -187,8 +195,7 @@ def sweep_context(spec: SweepSpec, base: dict) -> dict:
             continue    # a seed (or thread) axis is no knob: it names no context point
         if axis == "stiffness_number":
             # the inverse of point_case's E = (kn/P0) P0 / r_mean
-            diam = dump["packing"]["diameter"]
-            r_mean = 0.25 * (float(diam["d_min"]) + float(diam["d_max"]))
+            r_mean = _mean_radius(dump["packing"]["diameter"])
             settings[axis] = float(dump["material"]["young"]) * r_mean / float(dump["protocol"]["pressure"])
         else:
             settings[axis] = _get(dump, axis)
