@@ -1,4 +1,4 @@
-"""Shared pytest options and markers.
+"""Shared pytest options, markers and fixtures.
 
 ``@pytest.mark.yade`` tests need the real YADE: skipped with the reason locally when it is
 missing, but failed under CI (``CI`` set), where `make test` must have installed it.
@@ -45,3 +45,26 @@ def _require_yade(request):
     if os.environ.get("CI"):
         pytest.fail("CI must run the real YADE: " + reason)
     pytest.skip(reason)
+
+
+@pytest.fixture
+def hash_by_hand():
+    """The case hash rebuilt independently of ``caseio.canonical_case``: the model's JSON dump
+    without the hash-neutral and validation-only fields (each must be there: a path that is
+    missing raises), sorted and compact, sha256. One copy for every test that pins a hash."""
+    import hashlib
+    import json
+
+    from harness.caseio import HASH_NEUTRAL_DEFAULTS, VALIDATION_ONLY
+
+    def rebuild(case) -> str:
+        d = case.model_dump(mode="json")
+        for path in (*HASH_NEUTRAL_DEFAULTS, *VALIDATION_ONLY):
+            parent = d
+            for key in path[:-1]:
+                parent = parent[key]
+            del parent[path[-1]]
+        canon = json.dumps(d, sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(canon.encode()).hexdigest()
+
+    return rebuild

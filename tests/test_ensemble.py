@@ -2,7 +2,6 @@
 the runs through the sweep executor, one steady window for both engines."""
 from __future__ import annotations
 
-import hashlib
 import json
 from pathlib import Path
 
@@ -56,20 +55,14 @@ def test_ensemble_section_errors_name_the_line_and_field():
         assert needle in "\n".join(map(str, exc.value.problems)), bad
 
 
-def test_cases_without_ensemble_keep_their_hash_and_seeds_make_one_case_each():
+def test_cases_without_ensemble_keep_their_hash_and_seeds_make_one_case_each(hash_by_hand):
     loaded = load_case(ROOT / "cases" / "demo.yaml")
-    from harness.caseio import HASH_NEUTRAL_DEFAULTS, VALIDATION_ONLY
+    from harness.caseio import HASH_NEUTRAL_DEFAULTS
 
     d = loaded.case.model_dump(mode="json")
     assert d["ensemble"] is None and HASH_NEUTRAL_DEFAULTS[("ensemble",)] is None
     # later-added fields at their defaults, and permissions, do not count
-    for path in (*HASH_NEUTRAL_DEFAULTS, *VALIDATION_ONLY):
-        parent = d
-        for key in path[:-1]:
-            parent = parent[key]
-        del parent[path[-1]]
-    canon = json.dumps(d, sort_keys=True, separators=(",", ":"))
-    assert loaded.hash == hashlib.sha256(canon.encode()).hexdigest()
+    assert loaded.hash == hash_by_hand(loaded.case)
     ens = with_seeds(loaded, 3)
     assert ens.case.ensemble.seed_list(ens.case.packing.seed) == [42, 43, 44]
     assert ens.hash != loaded.hash

@@ -83,25 +83,16 @@ def test_validate_says_what_was_derived(tmp_path):
     assert "I = " in line and "(derived)" in line and "strain per step 1e-06" in line
 
 
-def test_the_new_field_leaves_existing_hashes_alone():
+def test_the_new_field_leaves_existing_hashes_alone(hash_by_hand):
     """Committed results carry the hash of their case: a field added later must not change it
     while at its default, and must change it once set to something else."""
-    import hashlib
-    import json
-
-    from harness.caseio import HASH_NEUTRAL_DEFAULTS, VALIDATION_ONLY, case_hash
+    from harness.caseio import HASH_NEUTRAL_DEFAULTS, case_hash
 
     loaded = parse_case(GOOD, "x.yaml")
     assert ("numerics", "strain_per_step") in HASH_NEUTRAL_DEFAULTS
     d = loaded.case.model_dump(mode="json")
     assert d["numerics"]["strain_per_step"] is None          # the field is in the model ...
-    for path in (*HASH_NEUTRAL_DEFAULTS, *VALIDATION_ONLY):   # a permission never counts
-        parent = d
-        for key in path[:-1]:
-            parent = parent[key]
-        del parent[path[-1]]
-    pre = json.dumps(d, sort_keys=True, separators=(",", ":"))
-    assert case_hash(loaded.case) == hashlib.sha256(pre.encode()).hexdigest()  # ... not in the hash
+    assert case_hash(loaded.case) == hash_by_hand(loaded.case)  # ... not in the hash
     assert parse_case(PER_STEP, "x.yaml").hash != loaded.hash
     explicit = replace_line(GOOD, "    frame_strain: 0.01\n", "    frame_strain: 0.01\n    bursts_every: 10\n")
     assert parse_case(explicit, "x.yaml").hash == loaded.hash    # the default written out

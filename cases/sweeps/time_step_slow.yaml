@@ -11,7 +11,9 @@
 # Compute (`--estimate`; 40 ns per particle-step on one free core): 160 runs (10 steps x 2
 # flavours x 8 packings), 2.6e11 particle-steps = 10300 s of stepping (dt_factor 0.02: 8.7 M
 # steps, 350 s per run; 1.5: 117 k steps); with ~8 s of preparation and analysis per run about
-# 3.2 core-hours, 1.7 hours on 2 workers. Interrupted, a rerun reuses every finished run.
+# 3.2 core-hours, 1.7 hours on 2 workers; measured: 2.90 core-hours, 91 min on 2 workers
+# (reports/sweeps/time_step_slow/sweep.json, compute). Interrupted, a rerun reuses every
+# finished run.
 name: time_step_slow
 description: >
   The demo case at inertial number 1e-3 (1000 discs, diameters in [1, 3], mu = 0.5, P0 = 10,
