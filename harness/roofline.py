@@ -4,17 +4,22 @@ machine's measured arithmetic and memory bounds (``harness bench --roofline``).
 Counts per step, from the source (read the lines named, the counts are of the operations
 written there, for the path each slot or body takes):
 
-* every candidate slot of the neighbour list (``contact.pair_forces`` up to the contact test):
-  :data:`FLOPS_PER_SLOT` floating-point adds and multiplies, one square root;
-* every slot in contact (the rest of the loop body, frictional with rotation and the stress):
-  :data:`FLOPS_PER_CONTACT` and :data:`DIVS_PER_CONTACT` divisions (the unit normal, alpha);
-  the Coulomb cap's two square roots and division only on sliding contacts, left out;
+* every candidate slot of the neighbour list (``contact.contact_test``):
+  :data:`FLOPS_PER_SLOT` floating-point adds and multiplies, no square root (the test compares
+  squares; the root is taken only in a band of 1e-12 around contact, which no slot of a
+  benchmark enters often enough to count);
+* every slot in contact (``contact.contact_law`` and ``contact.contact_sum``, frictional, with
+  rotation and the stress): :data:`FLOPS_PER_CONTACT`, :data:`SQRTS_PER_CONTACT` square roots
+  and :data:`DIVS_PER_CONTACT` divisions (the law is branch-free, so the Coulomb cap's two roots
+  and division are computed for every contact);
 * every body (``integrate.newton_update``, undamped, rotating, tracking the non-affine
   displacement, with the fused list check): :data:`FLOPS_PER_BODY` and
   :data:`DIVS_PER_BODY` divisions (f/m, tau/I).
 
-Bytes: each array the step reads or writes, at its item size, once per slot or per body
-(:data:`SLOT_ARRAYS`, :data:`BODY_ARRAYS`: read 1, write 1, read and write 2). Gathers of a
+Bytes: each array the step reads or writes, at its item size, once per slot, per contact or per
+body (:data:`SLOT_ARRAYS`, :data:`CONTACT_ARRAYS`, :data:`BODY_ARRAYS`: read 1, write 1, read
+and write 2); a block's slot data and the law's scratch rows, read again by the later passes,
+stay in cache and are not counted twice. Gathers of a
 body's position, velocity, spin and radius from the slots are counted once per body (a slot's
 partners were near in the list when it was built). This is the traffic a step must move at
 least; the real one is higher where a gather misses the cache.
@@ -29,7 +34,7 @@ Machine bounds, measured here with small compiled loops (exact arithmetic: no fa
 
 The bounds in ns per particle-step: memory, bytes / bandwidth at the footprint's size;
 arithmetic, flops / flop rate + square roots and divisions at their measured cost (as if the
-whole step vectorised as well as these loops: the pair loop does not, docs/performance.md §4.3).
+whole step vectorised as well as these loops: only the contact law does, docs/performance.md §4.3).
 """
 from __future__ import annotations
 
@@ -39,16 +44,18 @@ from typing import Optional
 
 import numpy as np
 
-#: Adds and multiplies per candidate slot up to the contact test (contact.pair_forces: the image
-#: H c 6, d 4, r_i + r_j 1, |d|^2 3, u 1, the new-pair test 2) and square roots (|d|).
+#: Adds and multiplies per candidate slot (contact.contact_test: the image H c 6, d 4,
+#: r_i + r_j 1, |d|^2 3, (r_i + r_j)^2 1, q = r^2 - |d|^2 1, the band's width 1); no square root.
 FLOPS_PER_SLOT = 17
-SQRTS_PER_SLOT = 1
-#: Per slot in contact: Fn 3, n_old x n 3, alpha 1, incident velocity 16, its K c part 10,
-#: n.w 3 and the projection 4, the rotated and incremented shear force 10, Coulomb's test 8,
-#: the force 2, cross 3, torques 6, stress force 2, the serial sums 6, the overlap test 2,
-#: the stress branch and products 12.
-FLOPS_PER_CONTACT = 91
-DIVS_PER_CONTACT = 3          # n = d/|d| (2), alpha (1)
+SQRTS_PER_SLOT = 0
+#: Per slot in contact (contact.contact_law, contact.contact_sum): the geometry again (image,
+#: d, r_i + r_j, |d|^2) 14, u 1, Fn 3, n_old x n 3, alpha 1, incident velocity 16, its K c part
+#: 10, n.w 3 and the projection 4, the rotated and incremented shear force 10, Coulomb's test 8
+#: and its select 2, the force 2 (and 2 again in the sum pass), cross 3, torques 6, stress force
+#: 2, the serial sums 6, the overlap test 2, the stress branch and products 12.
+FLOPS_PER_CONTACT = 110
+SQRTS_PER_CONTACT = 3         # |d|, Coulomb's sqrt(max) and sqrt(|Fs|^2)
+DIVS_PER_CONTACT = 4          # n = d/|d| (2), alpha (1), Coulomb's ratio (1)
 #: Per body: accelerations with the convective term 8, velocity 4, spin 2, the (L - Lp) x kick
 #: 8 (L - Lp is loop-invariant), position 4, the mean spin 1, the fluctuating velocity and
 #: non-affine displacement 12, the list check 12, the finite test 3.
@@ -56,16 +63,19 @@ FLOPS_PER_BODY = 54
 DIVS_PER_BODY = 3             # f/m (2), tau/I (1)
 
 #: (array of reference_engine.simulate.Simulation, accesses per step: 1 read or write, 2 both)
-SLOT_ARRAYS = (("lst_i", 1), ("lst_j", 1), ("lst_c", 1), ("act", 1), ("nold", 2), ("fs", 2),
-               ("knks", 1), ("out_fn", 1))
+SLOT_ARRAYS = (("lst_i", 1), ("lst_j", 1), ("lst_c", 1), ("act", 1))
+#: (the contact's history and output: a slot apart holds zeros and is not touched)
+CONTACT_ARRAYS = (("nold", 2), ("fs", 2), ("knks", 1), ("out_fn", 1))
 #: (serial: force and torque zeroed, summed into in the pair loop and read by Newton)
 BODY_ARRAYS = (("pos", 3), ("vel", 3), ("omega", 3), ("radius", 1), ("force", 4),
                ("torque", 4), ("mass", 1), ("inertia", 1), ("nonaffine", 2), ("vfluct", 1),
                ("xref", 1))
-#: extra traffic of the threaded flavours: per-slot forces and torques written by the pair loop
-#: and read by the gather, the packed stress terms, the incidence list; per body its two
-#: offsets (force and torque: written by the gather and read by Newton, 2 instead of 4)
-THREADED_SLOT_ARRAYS = (("out_f", 2), ("out_t", 2), ("out_s", 2), ("jinc", 1))
+#: extra traffic of the threaded flavours: per-slot forces and torques read by the gather (every
+#: slot) and written by the pair loop (contacts), the packed stress terms (contacts), the
+#: incidence list; per body its two offsets (force and torque: written by the gather and read
+#: by Newton, 2 instead of 4)
+THREADED_SLOT_ARRAYS = (("out_f", 1), ("out_t", 1), ("jinc", 1))
+THREADED_CONTACT_ARRAYS = (("out_f", 1), ("out_t", 1), ("out_s", 2))
 THREADED_BODY_ARRAYS = (("row_ptr", 1), ("jinc_ptr", 1), ("force", -2), ("torque", -2))
 
 
@@ -169,7 +179,7 @@ def engine_counts(sim) -> dict:
     slots = m / n
     contacts = sim.n_contacts / n
     flops = slots * FLOPS_PER_SLOT + contacts * FLOPS_PER_CONTACT + FLOPS_PER_BODY
-    sqrts = slots * SQRTS_PER_SLOT
+    sqrts = slots * SQRTS_PER_SLOT + contacts * SQRTS_PER_CONTACT
     divs = contacts * DIVS_PER_CONTACT + DIVS_PER_BODY
 
     def per_slot(arrays) -> float:
@@ -178,8 +188,10 @@ def engine_counts(sim) -> dict:
     def per_body(arrays) -> float:
         return sum(k * getattr(sim, a).nbytes / n for a, k in arrays)
 
-    serial = slots * per_slot(SLOT_ARRAYS) + per_body(BODY_ARRAYS)
-    threaded = serial + slots * per_slot(THREADED_SLOT_ARRAYS) + per_body(THREADED_BODY_ARRAYS)
+    serial = (slots * per_slot(SLOT_ARRAYS) + contacts * per_slot(CONTACT_ARRAYS)
+              + per_body(BODY_ARRAYS))
+    threaded = (serial + slots * per_slot(THREADED_SLOT_ARRAYS)
+                + contacts * per_slot(THREADED_CONTACT_ARRAYS) + per_body(THREADED_BODY_ARRAYS))
     return {"n": n, "slots_per_particle": slots, "contacts_per_particle": contacts,
             "flops": flops, "sqrts": sqrts, "divs": divs, "bytes_serial": serial,
             "bytes_threaded": threaded}

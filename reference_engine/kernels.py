@@ -31,7 +31,10 @@ import numba
 from numba import literally, njit
 from numba.core.compiler import CompilerBase, DefaultPassBuilder
 
-from reference_engine.contact import pair_forces
+import numpy as np
+
+from reference_engine.contact import (BLOCK, N_ROWS, contact_law, contact_sum, contact_test,
+                                      pair_forces)
 from reference_engine.control import next_velocity_gradient
 from reference_engine.integrate import newton_update
 from reference_engine.partition import (build_incidence, build_pairs, count_beyond,
@@ -53,7 +56,7 @@ STATUS_OK, STATUS_CAPACITY, STATUS_OVERLAP, STATUS_NONFINITE, STATUS_CELL = rang
 
 
 @njit(cache=True, inline="always")
-def _step_begin(pos, radius, cell, lst_i, lst_j, lst_c, act, nold, fs, knks, out_fn,
+def _step_begin(pos, radius, cell, lst_i, lst_j, lst_c, act, nold, fs, knks, out_fn, out_f, out_t,
                 alt_i, alt_j, alt_c, alt_act, alt_nold, alt_fs, alt_knks, row_ptr, jinc_ptr, jinc,
                 xref, iv, fv, beyond):
     """Prologue into temporaries, list upkeep, then commit. Returns a status (0: go on).
@@ -108,6 +111,10 @@ def _step_begin(pos, radius, cell, lst_i, lst_j, lst_c, act, nold, fs, knks, out
             # a slot not in contact holds zero forces (contact.pair_forces skips it)
             out_fn[s, 0] = 0.0
             out_fn[s, 1] = 0.0
+            out_f[s, 0] = 0.0
+            out_f[s, 1] = 0.0
+            out_t[s, 0] = 0.0
+            out_t[s, 1] = 0.0
         iv[I_M] = m_new
         build_incidence(pos.shape[0], m_new, lst_i, lst_j, row_ptr, jinc_ptr, jinc)
         for k in range(pos.shape[0]):
@@ -205,8 +212,21 @@ def _advance(nsteps, nchunks, pos, vel, omega, force, torque, mass, inertia, rad
     out_f1 = out_f.reshape(-1)
     out_t1 = out_t.reshape(-1)
     beyond = -1
+    # the pair pass's scratch: one block per chunk (contact.scratch)
+    nscratch = 1 if SERIAL else nchunks
+    touch = np.zeros((nscratch, BLOCK), np.uint32)
+    rows = np.zeros((nscratch, N_ROWS, BLOCK))
+    if not SERIAL:
+        # a slot apart holds zero per-slot forces; a serial chunk before this one did not
+        # keep them (it adds to the bodies directly)
+        for s in range(iv[I_M]):
+            out_f[s, 0] = 0.0
+            out_f[s, 1] = 0.0
+            out_t[s, 0] = 0.0
+            out_t[s, 1] = 0.0
     for it in range(nsteps):
-        st = _step_begin(pos, radius, cell, lst_i, lst_j, lst_c, act, nold, fs, knks, out_fn, alt_i,
+        st = _step_begin(pos, radius, cell, lst_i, lst_j, lst_c, act, nold, fs, knks, out_fn,
+                         out_f, out_t, alt_i,
                          alt_j, alt_c, alt_act, alt_nold, alt_fs, alt_knks, row_ptr, jinc_ptr,
                          jinc, xref, iv, fv, beyond)
         if st != STATUS_OK:
@@ -218,7 +238,7 @@ def _advance(nsteps, nchunks, pos, vel, omega, force, torque, mass, inertia, rad
                           H[0, 0], H[0, 1], H[1, 0], H[1, 1], Kc[0, 0], Kc[0, 1], Kc[1, 0], Kc[1, 1],
                           dt, fv[F_YOUNG], fv[F_POISSON], fv[F_TAN2], act, nold, fs, knks,
                           out_f, out_t, out_fn, fv[F_OVERLAP], force, torque, frictional, SERIAL,
-                          cell[C_STRESS], out_s, fv[F_LZ], nchunks)
+                          cell[C_STRESS], out_s, fv[F_LZ], nchunks, touch, rows)
         _step_control(cell, lst_c, iv, fv, mode)
         if bad > 0:
             iv[I_STATUS_STEP] = iv[I_STEPS]
@@ -269,9 +289,15 @@ def _compile(py_fn, name: str, bind: Optional[dict] = None, noalias: bool = Fals
 
 
 def _flavour(name: str, parallel: bool = False, **flags):
+    # the three passes of the pair loop, each its own noalias function (contact.py)
+    passes = {
+        "CONTACT_TEST": _compile(contact_test, f"contact_test_{name}", noalias=True, **flags),
+        "CONTACT_LAW": _compile(contact_law, f"contact_law_{name}", noalias=True, **flags),
+        "CONTACT_SUM": _compile(contact_sum, f"contact_sum_{name}", noalias=True, **flags),
+    }
     loops = {
-        "PAIR_FORCES": _compile(pair_forces, f"pair_forces_{name}", parallel=parallel, noalias=True,
-                                **flags),
+        "PAIR_FORCES": _compile(pair_forces, f"pair_forces_{name}", passes, parallel=parallel,
+                                noalias=True, **flags),
         "NEWTON_UPDATE": _compile(newton_update, f"newton_update_{name}", {"GATHER": parallel},
                                   parallel=parallel, noalias=True, **flags),
         "SERIAL": not parallel,

@@ -164,7 +164,8 @@ def _one_pair_step(pos, vel, omega, radius, H, K, cimg, hist, dt):
     force, torque = np.zeros((2, 2)), np.zeros(2)
     _pair_forces(1, np.array([0], np.int32), np.array([1], np.int32), cimg, pos, vel, omega, radius,
                  H[0, 0], H[0, 1], H[1, 0], H[1, 1], K[0, 0], K[0, 1], K[1, 0], K[1, 1], dt, E, 0.5,
-                 0.25, act, nold, fs, knks, out_f, out_t, out_fn, 0.5, force, torque, True, True)
+                 0.25, act, nold, fs, knks, out_f, out_t, out_fn, 0.5, force, torque, True, True,
+                 np.zeros((2, 2)), np.zeros((1, 4)), 1.0, 1, *contact.scratch(1))
     return force, torque, fs.copy()
 
 

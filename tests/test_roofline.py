@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from harness.roofline import (DIVS_PER_BODY, DIVS_PER_CONTACT, FLOPS_PER_BODY, FLOPS_PER_CONTACT,
-                              FLOPS_PER_SLOT, bounds_ns, engine_counts, format_roofline)
+                              FLOPS_PER_SLOT, SQRTS_PER_CONTACT, SQRTS_PER_SLOT, bounds_ns,
+                              engine_counts, format_roofline)
 
 
 @pytest.fixture(scope="module")
@@ -32,9 +33,10 @@ def test_counts_follow_the_slots_contacts_and_array_layout(sheared):
     assert c["flops"] == pytest.approx(slots * FLOPS_PER_SLOT + contacts * FLOPS_PER_CONTACT
                                        + FLOPS_PER_BODY)
     assert c["divs"] == pytest.approx(contacts * DIVS_PER_CONTACT + DIVS_PER_BODY)
-    # int32 i, j, image (2), uint8 flag, float64 pairs: n_old and F_s read and written,
-    # kn ks read, Fn written: 113 B per slot; per body 304 B (see the module's tables)
-    assert c["bytes_serial"] == pytest.approx(113 * slots + 304)
+    assert c["sqrts"] == pytest.approx(slots * SQRTS_PER_SLOT + contacts * SQRTS_PER_CONTACT)
+    # per slot int32 i, j, image (2), uint8 flag: 17 B; per contact float64 pairs: n_old and
+    # F_s read and written, kn ks read, Fn written: 96 B; per body 304 B (the module's tables)
+    assert c["bytes_serial"] == pytest.approx(17 * slots + 96 * contacts + 304)
     assert c["bytes_threaded"] > c["bytes_serial"]
 
 
