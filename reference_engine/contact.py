@@ -54,7 +54,9 @@ def scratch(nchunks: int):
 def contact_test(b0, b1, pi, pj, cimg, pos, radius, h00, h01, h10, h11, young, poisson, active,
                  nold, fs, knks, out_fn, out_f, out_t, touch, accumulate):
     """Slots ``b0 .. b1-1``: list the slots in contact this step in ``touch`` (in slot order);
-    returns how many.
+    returns how many. The pair arrays (``cimg``, ``nold``, ``fs``, ``knks``, ``out_*``) and
+    ``pos`` come as flat views, x at 2k and y at 2k + 1 (as in the Newton loop: no row stride
+    to multiply by on each access).
 
     A new pair becomes a contact when (r_i+r_j)^2 - |d|^2 >= 0, any contact ends when
     u = r_i + r_j - |d| < 0 (Law2 then erases it: its history is lost and it exerts no force
@@ -67,16 +69,17 @@ def contact_test(b0, b1, pi, pj, cimg, pos, radius, h00, h01, h10, h11, young, p
     n = 0
     # unsigned loop indices (here and in the other passes): numba then skips the negative-index
     # wrap-around on each array access
-    for s in range(np.uint64(b0), np.uint64(b1)):
+    for k in range(np.uint64(b0), np.uint64(b1)):
+        s = np.uint32(k)     # (slot indices fit: the list's arrays are int32)
         i = pi[s]
         j = pj[s]
-        cx = float(cimg[s, 0])
-        cy = float(cimg[s, 1])
+        cx = float(cimg[2 * s])
+        cy = float(cimg[2 * s + 1])
         # Ig2: d = (x_j + H c) - x_i
         hcx = h00 * cx + h01 * cy
         hcy = h10 * cx + h11 * cy
-        dx = (pos[j, 0] + hcx) - pos[i, 0]
-        dy = (pos[j, 1] + hcy) - pos[i, 1]
+        dx = (pos[2 * j] + hcx) - pos[2 * i]
+        dy = (pos[2 * j + 1] + hcy) - pos[2 * i + 1]
         ri = radius[i]
         rj = radius[j]
         rsum = ri + rj
@@ -94,22 +97,22 @@ def contact_test(b0, b1, pi, pj, cimg, pos, radius, h00, h01, h10, h11, young, p
                 knb = young * rj
                 ksa = kna * poisson
                 ksb = knb * poisson
-                knks[s, 0] = 2.0 * kna * knb / (kna + knb)
-                knks[s, 1] = 2.0 * ksa * ksb / (ksa + ksb) if ksa + ksb > 0.0 else 0.0
-                nold[s, 0] = 0.0
-                nold[s, 1] = 0.0
+                knks[2 * s] = 2.0 * kna * knb / (kna + knb)
+                knks[2 * s + 1] = 2.0 * ksa * ksb / (ksa + ksb) if ksa + ksb > 0.0 else 0.0
+                nold[2 * s] = 0.0
+                nold[2 * s + 1] = 0.0
                 active[s] = 1
             else:
                 active[s] = 0
-                fs[s, 0] = 0.0
-                fs[s, 1] = 0.0
-                out_fn[s, 0] = 0.0
-                out_fn[s, 1] = 0.0
+                fs[2 * s] = 0.0
+                fs[2 * s + 1] = 0.0
+                out_fn[2 * s] = 0.0
+                out_fn[2 * s + 1] = 0.0
                 if not accumulate:
-                    out_f[s, 0] = 0.0
-                    out_f[s, 1] = 0.0
-                    out_t[s, 0] = 0.0
-                    out_t[s, 1] = 0.0
+                    out_f[2 * s] = 0.0
+                    out_f[2 * s + 1] = 0.0
+                    out_t[2 * s] = 0.0
+                    out_t[2 * s + 1] = 0.0
         touch[n] = s
         n += 1 if touching else 0
     return n
@@ -121,7 +124,8 @@ def contact_law(nt, touch, pi, pj, cimg, pos, vel, omega, radius, h00, h01, h10,
     """The law of the ``nt`` contacts listed in ``touch``, into the rows ``r_*`` (one entry per
     contact): the new shear force (frictionless: the stored one), the unit normal, the normal
     force, the torques on i and j (frictional) and the stress branch. Returns how many overlaps
-    exceed ``overlap_limit`` x the smaller radius (blow-up).
+    exceed ``overlap_limit`` x the smaller radius (blow-up). Flat views as in
+    :func:`contact_test` (``vel`` too).
 
     No branches (the Coulomb cap is a select, a new contact needs no special case), so LLVM
     vectorises it (compiled with ``noalias``: the rows are distinct arrays).
@@ -132,12 +136,16 @@ def contact_law(nt, touch, pi, pj, cimg, pos, vel, omega, radius, h00, h01, h10,
         s = touch[e]
         i = pi[s]
         j = pj[s]
-        cx = float(cimg[s, 0])
-        cy = float(cimg[s, 1])
+        cx = float(cimg[2 * s])
+        cy = float(cimg[2 * s + 1])
         hcx = h00 * cx + h01 * cy
         hcy = h10 * cx + h11 * cy
-        dx = (pos[j, 0] + hcx) - pos[i, 0]
-        dy = (pos[j, 1] + hcy) - pos[i, 1]
+        xi = pos[2 * i]
+        yi = pos[2 * i + 1]
+        xj = pos[2 * j]
+        yj = pos[2 * j + 1]
+        dx = (xj + hcx) - xi
+        dy = (yj + hcy) - yi
         ri = radius[i]
         rj = radius[j]
         rsum = ri + rj
@@ -147,27 +155,29 @@ def contact_law(nt, touch, pi, pj, cimg, pos, vel, omega, radius, h00, h01, h10,
         nx = dx / dist
         ny = dy / dist
         # Law2: Fn = (kn max(u,0)) n
-        fnm = knks[s, 0] * u
+        fnm = knks[2 * s] * u
         fnx = fnm * nx
         fny = fnm * ny
         if frictional:
             # orthonormal_axis = n_old x n (z component); +-0 for a new contact (n_old zeroed),
             # which leaves its zero shear force +0 through the rotation, as YADE's 0 does
-            a = nold[s, 0] * ny - nold[s, 1] * nx
+            a = nold[2 * s] * ny - nold[2 * s + 1] * nx
             # ScGeom::getIncidentVel with avoidGranularRatcheting:
             # w = (v_j - v_i) alpha + w_j x (-r_j n) - w_i x (r_i n) + alpha K c
             alpha = rsum / (rsum - u)
-            wx = ((vel[j, 0] - vel[i, 0]) * alpha + omega[j] * (rj * ny)) + omega[i] * (ri * ny)
-            wy = ((vel[j, 1] - vel[i, 1]) * alpha - omega[j] * (rj * nx)) - omega[i] * (ri * nx)
+            wx = (((vel[2 * j] - vel[2 * i]) * alpha + omega[j] * (rj * ny))
+                  + omega[i] * (ri * ny))
+            wy = (((vel[2 * j + 1] - vel[2 * i + 1]) * alpha - omega[j] * (rj * nx))
+                  - omega[i] * (ri * nx))
             wx = wx + alpha * (k00 * cx + k01 * cy)
             wy = wy + alpha * (k10 * cx + k11 * cy)
             dot = nx * wx + ny * wy
             wx = wx - dot * nx
             wy = wy - dot * ny
             # ScGeom::rotate: Fs -= Fs x (0,0,a) (first order, not norm preserving), then -ks*shearInc
-            f0 = fs[s, 0]
-            f1 = fs[s, 1]
-            ks = knks[s, 1]
+            f0 = fs[2 * s]
+            f1 = fs[2 * s + 1]
+            ks = knks[2 * s + 1]
             tx = (f0 - f1 * a) - ks * (wx * dt)
             ty = (f1 + f0 * a) - ks * (wy * dt)
             maxfs = (fnx * fnx + fny * fny) * tan2
@@ -183,8 +193,8 @@ def contact_law(nt, touch, pi, pj, cimg, pos, vel, omega, radius, h00, h01, h10,
             r_ti[e] = (ri - 0.5 * u) * cross
             r_tj[e] = (rj - 0.5 * u) * cross
         else:
-            tx = fs[s, 0]
-            ty = fs[s, 1]
+            tx = fs[2 * s]
+            ty = fs[2 * s + 1]
         r_tx[e] = tx
         r_ty[e] = ty
         r_nx[e] = nx
@@ -192,8 +202,8 @@ def contact_law(nt, touch, pi, pj, cimg, pos, vel, omega, radius, h00, h01, h10,
         r_fnx[e] = fnx
         r_fny[e] = fny
         # getStress: branch x_i - x_j - H c (not -d: YADE evaluates it in this order)
-        r_bx[e] = (pos[i, 0] - pos[j, 0]) - hcx
-        r_by[e] = (pos[i, 1] - pos[j, 1]) - hcy
+        r_bx[e] = (xi - xj) - hcx
+        r_by[e] = (yi - yj) - hcy
         nbad += 1 if u > overlap_limit * min(ri, rj) else 0
     return nbad
 
@@ -203,10 +213,22 @@ def contact_sum(nt, touch, pi, pj, r_tx, r_ty, r_nx, r_ny, r_fnx, r_fny, r_ti, r
                 frictional, accumulate):
     """Store the history of the ``nt`` contacts listed in ``touch`` and sum, in slot order, their
     forces and torques into the bodies (``accumulate``, serial) or store them per slot, and
-    their stress terms into ``s_ab`` (serial) or pack them at ``out_s[live]`` onwards
-    (threaded). Returns (live, s00, s01, s10, s11)."""
+    their stress terms into ``s_ab`` (serial) or pack them at ``out_s[4 live]`` onwards
+    (threaded). Flat views as in :func:`contact_test` (``force`` too; ``out_s``: 4 per
+    contact). Returns (live, s00, s01, s10, s11).
+
+    Serial, the sums of the body ``i`` of a run of contacts that share it (the list is built
+    row by row) stay in registers (``ax``, ``ay``, ``at``) and are stored when ``i`` changes:
+    the same additions in the same order as ``force[i] += fx`` contact by contact, without each
+    addition waiting for the previous one's store to reach the load.
+    """
     literally(frictional)
     literally(accumulate)
+    cur = np.uint32(0)
+    have = False
+    ax = 0.0
+    ay = 0.0
+    at = 0.0
     for e in range(np.uint64(nt)):
         s = touch[e]
         i = pi[s]
@@ -216,8 +238,8 @@ def contact_sum(nt, touch, pi, pj, r_tx, r_ty, r_nx, r_ny, r_fnx, r_fny, r_ti, r
         fnx = r_fnx[e]
         fny = r_fny[e]
         if frictional:
-            fs[s, 0] = tx
-            fs[s, 1] = ty
+            fs[2 * s] = tx
+            fs[2 * s + 1] = ty
             fx = -fnx - tx
             fy = -fny - ty
             ti = r_ti[e]
@@ -230,34 +252,62 @@ def contact_sum(nt, touch, pi, pj, r_tx, r_ty, r_nx, r_ny, r_fnx, r_fny, r_ti, r
         # getStress sums (Fn + Fs) over contacts, Fs as stored
         gx = fnx + tx
         gy = fny + ty
-        nold[s, 0] = r_nx[e]
-        nold[s, 1] = r_ny[e]
-        out_fn[s, 0] = fnx
-        out_fn[s, 1] = fny
+        nold[2 * s] = r_nx[e]
+        nold[2 * s + 1] = r_ny[e]
+        out_fn[2 * s] = fnx
+        out_fn[2 * s + 1] = fny
         bx = r_bx[e]
         by = r_by[e]
         if accumulate:
-            force[i, 0] += fx
-            force[i, 1] += fy
-            force[j, 0] -= fx
-            force[j, 1] -= fy
+            if not have or i != cur:
+                if have:
+                    force[2 * cur] = ax
+                    force[2 * cur + 1] = ay
+                    torque[cur] = at
+                cur = i
+                have = True
+                ax = force[2 * i]
+                ay = force[2 * i + 1]
+                at = torque[i]
+            ax += fx
+            ay += fy
             if frictional:
-                torque[i] += ti
-                torque[j] += tj
+                at += ti
+            if j == cur:
+                # (a body paired with its own image: its two sums meet in memory, in order)
+                force[2 * cur] = ax
+                force[2 * cur + 1] = ay
+                torque[cur] = at
+                force[2 * j] -= fx
+                force[2 * j + 1] -= fy
+                if frictional:
+                    torque[j] += tj
+                ax = force[2 * cur]
+                ay = force[2 * cur + 1]
+                at = torque[cur]
+            else:
+                force[2 * j] -= fx
+                force[2 * j + 1] -= fy
+                if frictional:
+                    torque[j] += tj
             s00 += gx * bx
             s01 += gx * by
             s10 += gy * bx
             s11 += gy * by
         else:
-            out_f[s, 0] = fx
-            out_f[s, 1] = fy
-            out_t[s, 0] = ti
-            out_t[s, 1] = tj
-            out_s[live, 0] = gx * bx
-            out_s[live, 1] = gx * by
-            out_s[live, 2] = gy * bx
-            out_s[live, 3] = gy * by
+            out_f[2 * s] = fx
+            out_f[2 * s + 1] = fy
+            out_t[2 * s] = ti
+            out_t[2 * s + 1] = tj
+            out_s[4 * live] = gx * bx
+            out_s[4 * live + 1] = gx * by
+            out_s[4 * live + 2] = gy * bx
+            out_s[4 * live + 3] = gy * by
             live += 1
+    if accumulate and have:
+        force[2 * cur] = ax
+        force[2 * cur + 1] = ay
+        torque[cur] = at
     return live, s00, s01, s10, s11
 
 
@@ -295,6 +345,18 @@ def pair_forces(m, pi, pj, cimg, pos, vel, omega, radius, h00, h01, h10, h11, k0
     # each body load.
     pi = pi.view(np.uint32)
     pj = pj.view(np.uint32)
+    # flat views of the [n, 2] and [m, 2] arrays for the passes (see contact_test)
+    cimg1 = cimg.reshape(-1)
+    pos1 = pos.reshape(-1)
+    vel1 = vel.reshape(-1)
+    nold1 = nold.reshape(-1)
+    fs1 = fs.reshape(-1)
+    knks1 = knks.reshape(-1)
+    out_fn1 = out_fn.reshape(-1)
+    out_f1 = out_f.reshape(-1)
+    out_t1 = out_t.reshape(-1)
+    force1 = force.reshape(-1)
+    out_s1 = out_s.reshape(-1)
     nbad = 0
     s00 = 0.0
     s01 = 0.0
@@ -309,17 +371,17 @@ def pair_forces(m, pi, pj, cimg, pos, vel, omega, radius, h00, h01, h10, h11, k0
         rw = rows[0]
         for b0 in range(0, m, BLOCK):
             b1 = min(b0 + BLOCK, m)
-            nt = CONTACT_TEST(b0, b1, pi, pj, cimg, pos, radius, h00, h01, h10, h11, young,
-                              poisson, active, nold, fs, knks, out_fn, out_f, out_t, tch,
+            nt = CONTACT_TEST(b0, b1, pi, pj, cimg1, pos1, radius, h00, h01, h10, h11, young,
+                              poisson, active, nold1, fs1, knks1, out_fn1, out_f1, out_t1, tch,
                               accumulate)
-            nbad += CONTACT_LAW(nt, tch, pi, pj, cimg, pos, vel, omega, radius, h00, h01, h10, h11,
-                                k00, k01, k10, k11, dt, tan2, nold, fs, knks, rw[R_TX], rw[R_TY],
+            nbad += CONTACT_LAW(nt, tch, pi, pj, cimg1, pos1, vel1, omega, radius, h00, h01, h10, h11,
+                                k00, k01, k10, k11, dt, tan2, nold1, fs1, knks1, rw[R_TX], rw[R_TY],
                                 rw[R_NX], rw[R_NY], rw[R_FNX], rw[R_FNY], rw[R_TI], rw[R_TJ],
                                 rw[R_BX], rw[R_BY], overlap_limit, frictional)
             _, s00, s01, s10, s11 = CONTACT_SUM(nt, tch, pi, pj, rw[R_TX], rw[R_TY], rw[R_NX],
                                                 rw[R_NY], rw[R_FNX], rw[R_FNY], rw[R_TI],
-                                                rw[R_TJ], rw[R_BX], rw[R_BY], nold, fs, out_fn,
-                                                out_f, out_t, force, torque, out_s, 0, s00, s01,
+                                                rw[R_TJ], rw[R_BX], rw[R_BY], nold1, fs1, out_fn1,
+                                                out_f1, out_t1, force1, torque, out_s1, 0, s00, s01,
                                                 s10, s11, frictional, accumulate)
     else:
         # One chunk of slots per thread (``nchunks``); each packs the stress terms of its
@@ -334,17 +396,17 @@ def pair_forces(m, pi, pj, cimg, pos, vel, omega, radius, h00, h01, h10, h11, k0
             live = lo
             for b0 in range(lo, hi, BLOCK):
                 b1 = min(b0 + BLOCK, hi)
-                nt = CONTACT_TEST(b0, b1, pi, pj, cimg, pos, radius, h00, h01, h10, h11, young,
-                                  poisson, active, nold, fs, knks, out_fn, out_f, out_t, tch,
+                nt = CONTACT_TEST(b0, b1, pi, pj, cimg1, pos1, radius, h00, h01, h10, h11, young,
+                                  poisson, active, nold1, fs1, knks1, out_fn1, out_f1, out_t1, tch,
                                   accumulate)
-                nbad += CONTACT_LAW(nt, tch, pi, pj, cimg, pos, vel, omega, radius, h00, h01, h10,
-                                    h11, k00, k01, k10, k11, dt, tan2, nold, fs, knks, rw[R_TX],
+                nbad += CONTACT_LAW(nt, tch, pi, pj, cimg1, pos1, vel1, omega, radius, h00, h01, h10,
+                                    h11, k00, k01, k10, k11, dt, tan2, nold1, fs1, knks1, rw[R_TX],
                                     rw[R_TY], rw[R_NX], rw[R_NY], rw[R_FNX], rw[R_FNY], rw[R_TI],
                                     rw[R_TJ], rw[R_BX], rw[R_BY], overlap_limit, frictional)
                 live, _, _, _, _ = CONTACT_SUM(nt, tch, pi, pj, rw[R_TX], rw[R_TY], rw[R_NX],
                                                rw[R_NY], rw[R_FNX], rw[R_FNY], rw[R_TI], rw[R_TJ],
-                                               rw[R_BX], rw[R_BY], nold, fs, out_fn, out_f, out_t,
-                                               force, torque, out_s, live, 0.0, 0.0, 0.0, 0.0,
+                                               rw[R_BX], rw[R_BY], nold1, fs1, out_fn1, out_f1, out_t1,
+                                               force1, torque, out_s1, live, 0.0, 0.0, 0.0, 0.0,
                                                frictional, accumulate)
             counts[c] = live - lo
         for c in range(nchunks):
