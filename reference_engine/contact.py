@@ -46,13 +46,14 @@ BAND = 1e-12
 
 
 def scratch(nchunks: int):
-    """The pair pass's scratch for ``nchunks`` chunks: the contact list and the law's rows of
-    one block per chunk."""
-    return (np.zeros((nchunks, BLOCK), np.uint32), np.zeros((nchunks, N_ROWS, BLOCK)))
+    """The pair pass's scratch for ``nchunks`` chunks, one block per chunk: the contact list,
+    the contact test's codes, the law's rows."""
+    return (np.zeros((nchunks, BLOCK), np.uint32), np.zeros((nchunks, BLOCK), np.uint8),
+            np.zeros((nchunks, N_ROWS, BLOCK)))
 
 
 def contact_test(b0, b1, pi, pj, cimg, pos, radius, h00, h01, h10, h11, young, poisson, active,
-                 nold, fs, knks, out_fn, out_f, out_t, touch, accumulate):
+                 nold, fs, knks, out_fn, out_f, out_t, touch, code, accumulate):
     """Slots ``b0 .. b1-1``: list the slots in contact this step in ``touch`` (in slot order);
     returns how many. The pair arrays (``cimg``, ``nold``, ``fs``, ``knks``, ``out_*``) and
     ``pos`` come as flat views, x at 2k and y at 2k + 1 (as in the Newton loop: no row stride
@@ -60,17 +61,23 @@ def contact_test(b0, b1, pi, pj, cimg, pos, radius, h00, h01, h10, h11, young, p
 
     A new pair becomes a contact when (r_i+r_j)^2 - |d|^2 >= 0, any contact ends when
     u = r_i + r_j - |d| < 0 (Law2 then erases it: its history is lost and it exerts no force
-    this step). Both are read from the first difference, with the square root only where the
-    two could differ (:data:`BAND`). A contact that starts gets its stiffnesses (Ip2), a zero
-    previous normal (its rotation term is then 0, as for YADE's new contact: its shear force is
-    already zero); one that ends is cleared.
+    this step). Both are read from the first difference q = (r_i+r_j)^2 - |d|^2, with the
+    square root only where the two could differ (:data:`BAND`). A contact that starts gets its
+    stiffnesses (Ip2), a zero previous normal (its rotation term is then 0, as for YADE's new
+    contact: its shear force is already zero); one that ends is cleared.
+
+    Two loops: the first computes each slot's code (1: q >= 0, 2: in the band) into ``code``,
+    without branches or stores but that one, so LLVM vectorises it; the second reads the codes
+    in slot order, takes the rare slots (in the band, starting, ending) apart and lists the
+    contacts.
     """
     literally(accumulate)
-    n = 0
+    nb = b1 - b0
     # unsigned loop indices (here and in the other passes): numba then skips the negative-index
-    # wrap-around on each array access
-    for k in range(np.uint64(b0), np.uint64(b1)):
-        s = np.uint32(k)     # (slot indices fit: the list's arrays are int32)
+    # wrap-around on each array access; the loop starts at 0 (a loop from a loaded lower bound
+    # does not vectorise)
+    for k in range(np.uint64(nb)):
+        s = np.uint32(k + np.uint64(b0))     # (slot indices fit: the list's arrays are int32)
         i = pi[s]
         j = pj[s]
         cx = float(cimg[2 * s])
@@ -80,21 +87,35 @@ def contact_test(b0, b1, pi, pj, cimg, pos, radius, h00, h01, h10, h11, young, p
         hcy = h10 * cx + h11 * cy
         dx = (pos[2 * j] + hcx) - pos[2 * i]
         dy = (pos[2 * j + 1] + hcy) - pos[2 * i + 1]
-        ri = radius[i]
-        rj = radius[j]
-        rsum = ri + rj
+        rsum = radius[i] + radius[j]
         d2 = dx * dx + dy * dy
         r2 = rsum * rsum
         q = r2 - d2
+        code[k] = np.uint8(1 if q >= 0.0 else 0) | np.uint8(2 if abs(q) <= BAND * r2 else 0)
+    n = 0
+    for k in range(np.uint64(nb)):
+        s = np.uint32(k + np.uint64(b0))
+        c = code[k]
         was = active[s] != 0
-        touching = q >= 0.0
-        if abs(q) <= BAND * r2:
-            touching = (was or q >= 0.0) and rsum - math.sqrt(d2) >= 0.0
+        touching = (c & 1) != 0
+        if c & 2:
+            # in the band: the sign of u = r_i + r_j - |d| decides (the same expressions again)
+            i = pi[s]
+            j = pj[s]
+            cx = float(cimg[2 * s])
+            cy = float(cimg[2 * s + 1])
+            hcx = h00 * cx + h01 * cy
+            hcy = h10 * cx + h11 * cy
+            dx = (pos[2 * j] + hcx) - pos[2 * i]
+            dy = (pos[2 * j + 1] + hcy) - pos[2 * i + 1]
+            rsum = radius[i] + radius[j]
+            d2 = dx * dx + dy * dy
+            touching = (was or touching) and rsum - math.sqrt(d2) >= 0.0
         if touching != was:
             if touching:
                 # Ip2: kn = 2 kna knb/(kna + knb), ks likewise from ks_a = kn_a * poisson
-                kna = young * ri
-                knb = young * rj
+                kna = young * radius[pi[s]]
+                knb = young * radius[pj[s]]
                 ksa = kna * poisson
                 ksb = knb * poisson
                 knks[2 * s] = 2.0 * kna * knb / (kna + knb)
@@ -319,10 +340,11 @@ CONTACT_SUM = njit(contact_sum)
 
 def pair_forces(m, pi, pj, cimg, pos, vel, omega, radius, h00, h01, h10, h11, k00, k01, k10, k11,
                 dt, young, poisson, tan2, active, nold, fs, knks, out_f, out_t, out_fn, overlap_limit,
-                force, torque, frictional, accumulate, stress, out_s, lz, nchunks, touch, rows):
+                force, torque, frictional, accumulate, stress, out_s, lz, nchunks, touch, codes,
+                rows):
     """Every slot of the list; returns how many overlaps exceed ``overlap_limit`` x the smaller
     radius (blow-up). The stress of this step's contacts goes to ``stress`` (2x2, see
-    :func:`reference_engine.control.stress_from_sums`). ``touch`` and ``rows``: scratch, one
+    :func:`reference_engine.control.stress_from_sums`). ``touch``, ``codes`` and ``rows``: scratch, one
     block per chunk (:func:`scratch`).
 
     ``accumulate`` (serial flavours only) adds each contact's force and torques to its bodies;
@@ -368,11 +390,12 @@ def pair_forces(m, pi, pj, cimg, pos, vel, omega, radius, h00, h01, h10, h11, k0
             force[k, 1] = 0.0
             torque[k] = 0.0
         tch = touch[0]
+        cod = codes[0]
         rw = rows[0]
         for b0 in range(0, m, BLOCK):
             b1 = min(b0 + BLOCK, m)
             nt = CONTACT_TEST(b0, b1, pi, pj, cimg1, pos1, radius, h00, h01, h10, h11, young,
-                              poisson, active, nold1, fs1, knks1, out_fn1, out_f1, out_t1, tch,
+                              poisson, active, nold1, fs1, knks1, out_fn1, out_f1, out_t1, tch, cod,
                               accumulate)
             nbad += CONTACT_LAW(nt, tch, pi, pj, cimg1, pos1, vel1, omega, radius, h00, h01, h10, h11,
                                 k00, k01, k10, k11, dt, tan2, nold1, fs1, knks1, rw[R_TX], rw[R_TY],
@@ -392,12 +415,13 @@ def pair_forces(m, pi, pj, cimg, pos, vel, omega, radius, h00, h01, h10, h11, k0
             lo = c * m // nchunks
             hi = (c + 1) * m // nchunks
             tch = touch[c]
+            cod = codes[c]
             rw = rows[c]
             live = lo
             for b0 in range(lo, hi, BLOCK):
                 b1 = min(b0 + BLOCK, hi)
                 nt = CONTACT_TEST(b0, b1, pi, pj, cimg1, pos1, radius, h00, h01, h10, h11, young,
-                                  poisson, active, nold1, fs1, knks1, out_fn1, out_f1, out_t1, tch,
+                                  poisson, active, nold1, fs1, knks1, out_fn1, out_f1, out_t1, tch, cod,
                                   accumulate)
                 nbad += CONTACT_LAW(nt, tch, pi, pj, cimg1, pos1, vel1, omega, radius, h00, h01, h10,
                                     h11, k00, k01, k10, k11, dt, tan2, nold1, fs1, knks1, rw[R_TX],

@@ -215,6 +215,7 @@ def _advance(nsteps, nchunks, pos, vel, omega, force, torque, mass, inertia, rad
     # the pair pass's scratch: one block per chunk (contact.scratch)
     nscratch = 1 if SERIAL else nchunks
     touch = np.zeros((nscratch, BLOCK), np.uint32)
+    codes = np.zeros((nscratch, BLOCK), np.uint8)
     rows = np.zeros((nscratch, N_ROWS, BLOCK))
     if not SERIAL:
         # a slot apart holds zero per-slot forces; a serial chunk before this one did not
@@ -238,7 +239,7 @@ def _advance(nsteps, nchunks, pos, vel, omega, force, torque, mass, inertia, rad
                           H[0, 0], H[0, 1], H[1, 0], H[1, 1], Kc[0, 0], Kc[0, 1], Kc[1, 0], Kc[1, 1],
                           dt, fv[F_YOUNG], fv[F_POISSON], fv[F_TAN2], act, nold, fs, knks,
                           out_f, out_t, out_fn, fv[F_OVERLAP], force, torque, frictional, SERIAL,
-                          cell[C_STRESS], out_s, fv[F_LZ], nchunks, touch, rows)
+                          cell[C_STRESS], out_s, fv[F_LZ], nchunks, touch, codes, rows)
         _step_control(cell, lst_c, iv, fv, mode)
         if bad > 0:
             iv[I_STATUS_STEP] = iv[I_STEPS]
