@@ -153,6 +153,8 @@ def contact_law(nt, touch, pi, pj, cimg, pos, vel, omega, radius, h00, h01, h10,
     """
     literally(frictional)
     nbad = 0
+    # Two loops (fewer values live at once in each: the single loop spilled ~40 registers per
+    # contact): the normal part, with u kept in r_ti until the shear part overwrites it.
     for e in range(np.uint64(nt)):
         s = touch[e]
         i = pi[s]
@@ -177,55 +179,70 @@ def contact_law(nt, touch, pi, pj, cimg, pos, vel, omega, radius, h00, h01, h10,
         ny = dy / dist
         # Law2: Fn = (kn max(u,0)) n
         fnm = knks[2 * s] * u
-        fnx = fnm * nx
-        fny = fnm * ny
-        if frictional:
-            # orthonormal_axis = n_old x n (z component); +-0 for a new contact (n_old zeroed),
-            # which leaves its zero shear force +0 through the rotation, as YADE's 0 does
-            a = nold[2 * s] * ny - nold[2 * s + 1] * nx
-            # ScGeom::getIncidentVel with avoidGranularRatcheting:
-            # w = (v_j - v_i) alpha + w_j x (-r_j n) - w_i x (r_i n) + alpha K c
-            alpha = rsum / (rsum - u)
-            wx = (((vel[2 * j] - vel[2 * i]) * alpha + omega[j] * (rj * ny))
-                  + omega[i] * (ri * ny))
-            wy = (((vel[2 * j + 1] - vel[2 * i + 1]) * alpha - omega[j] * (rj * nx))
-                  - omega[i] * (ri * nx))
-            wx = wx + alpha * (k00 * cx + k01 * cy)
-            wy = wy + alpha * (k10 * cx + k11 * cy)
-            dot = nx * wx + ny * wy
-            wx = wx - dot * nx
-            wy = wy - dot * ny
-            # ScGeom::rotate: Fs -= Fs x (0,0,a) (first order, not norm preserving), then -ks*shearInc
-            f0 = fs[2 * s]
-            f1 = fs[2 * s + 1]
-            ks = knks[2 * s + 1]
-            tx = (f0 - f1 * a) - ks * (wx * dt)
-            ty = (f1 + f0 * a) - ks * (wy * dt)
-            maxfs = (fnx * fnx + fny * fny) * tan2
-            fs2 = tx * tx + ty * ty
-            # Coulomb, strict >, radial return (computed for every contact, kept where sliding)
-            ratio = math.sqrt(maxfs) / math.sqrt(fs2)
-            slide = fs2 > maxfs
-            tx = tx * ratio if slide else tx
-            ty = ty * ratio if slide else ty
-            fx = -fnx - tx
-            fy = -fny - ty
-            cross = nx * fy - ny * fx
-            r_ti[e] = (ri - 0.5 * u) * cross
-            r_tj[e] = (rj - 0.5 * u) * cross
-        else:
-            tx = fs[2 * s]
-            ty = fs[2 * s + 1]
-        r_tx[e] = tx
-        r_ty[e] = ty
         r_nx[e] = nx
         r_ny[e] = ny
-        r_fnx[e] = fnx
-        r_fny[e] = fny
+        r_fnx[e] = fnm * nx
+        r_fny[e] = fnm * ny
+        r_ti[e] = u
         # getStress: branch x_i - x_j - H c (not -d: YADE evaluates it in this order)
         r_bx[e] = (xi - xj) - hcx
         r_by[e] = (yi - yj) - hcy
         nbad += 1 if u > overlap_limit * min(ri, rj) else 0
+    if not frictional:
+        for e in range(np.uint64(nt)):
+            s = touch[e]
+            r_tx[e] = fs[2 * s]
+            r_ty[e] = fs[2 * s + 1]
+        return nbad
+    for e in range(np.uint64(nt)):
+        s = touch[e]
+        i = pi[s]
+        j = pj[s]
+        cx = float(cimg[2 * s])
+        cy = float(cimg[2 * s + 1])
+        ri = radius[i]
+        rj = radius[j]
+        rsum = ri + rj
+        u = r_ti[e]
+        nx = r_nx[e]
+        ny = r_ny[e]
+        fnx = r_fnx[e]
+        fny = r_fny[e]
+        # orthonormal_axis = n_old x n (z component); +-0 for a new contact (n_old zeroed),
+        # which leaves its zero shear force +0 through the rotation, as YADE's 0 does
+        a = nold[2 * s] * ny - nold[2 * s + 1] * nx
+        # ScGeom::getIncidentVel with avoidGranularRatcheting:
+        # w = (v_j - v_i) alpha + w_j x (-r_j n) - w_i x (r_i n) + alpha K c
+        alpha = rsum / (rsum - u)
+        wx = (((vel[2 * j] - vel[2 * i]) * alpha + omega[j] * (rj * ny))
+              + omega[i] * (ri * ny))
+        wy = (((vel[2 * j + 1] - vel[2 * i + 1]) * alpha - omega[j] * (rj * nx))
+              - omega[i] * (ri * nx))
+        wx = wx + alpha * (k00 * cx + k01 * cy)
+        wy = wy + alpha * (k10 * cx + k11 * cy)
+        dot = nx * wx + ny * wy
+        wx = wx - dot * nx
+        wy = wy - dot * ny
+        # ScGeom::rotate: Fs -= Fs x (0,0,a) (first order, not norm preserving), then -ks*shearInc
+        f0 = fs[2 * s]
+        f1 = fs[2 * s + 1]
+        ks = knks[2 * s + 1]
+        tx = (f0 - f1 * a) - ks * (wx * dt)
+        ty = (f1 + f0 * a) - ks * (wy * dt)
+        maxfs = (fnx * fnx + fny * fny) * tan2
+        fs2 = tx * tx + ty * ty
+        # Coulomb, strict >, radial return (computed for every contact, kept where sliding)
+        ratio = math.sqrt(maxfs) / math.sqrt(fs2)
+        slide = fs2 > maxfs
+        tx = tx * ratio if slide else tx
+        ty = ty * ratio if slide else ty
+        fx = -fnx - tx
+        fy = -fny - ty
+        cross = nx * fy - ny * fx
+        r_tx[e] = tx
+        r_ty[e] = ty
+        r_ti[e] = (ri - 0.5 * u) * cross
+        r_tj[e] = (rj - 0.5 * u) * cross
     return nbad
 
 
@@ -238,18 +255,11 @@ def contact_sum(nt, touch, pi, pj, r_tx, r_ty, r_nx, r_ny, r_fnx, r_fny, r_ti, r
     (threaded). Flat views as in :func:`contact_test` (``force`` too; ``out_s``: 4 per
     contact). Returns (live, s00, s01, s10, s11).
 
-    Serial, the sums of the body ``i`` of a run of contacts that share it (the list is built
-    row by row) stay in registers (``ax``, ``ay``, ``at``) and are stored when ``i`` changes:
-    the same additions in the same order as ``force[i] += fx`` contact by contact, without each
-    addition waiting for the previous one's store to reach the load.
+    (Keeping the sums of a run of contacts that share body i in registers measured no faster:
+    the run ends unpredictably, 1.2 contacts per body.)
     """
     literally(frictional)
     literally(accumulate)
-    cur = np.uint32(0)
-    have = False
-    ax = 0.0
-    ay = 0.0
-    at = 0.0
     for e in range(np.uint64(nt)):
         s = touch[e]
         i = pi[s]
@@ -280,37 +290,13 @@ def contact_sum(nt, touch, pi, pj, r_tx, r_ty, r_nx, r_ny, r_fnx, r_fny, r_ti, r
         bx = r_bx[e]
         by = r_by[e]
         if accumulate:
-            if not have or i != cur:
-                if have:
-                    force[2 * cur] = ax
-                    force[2 * cur + 1] = ay
-                    torque[cur] = at
-                cur = i
-                have = True
-                ax = force[2 * i]
-                ay = force[2 * i + 1]
-                at = torque[i]
-            ax += fx
-            ay += fy
+            force[2 * i] += fx
+            force[2 * i + 1] += fy
+            force[2 * j] -= fx
+            force[2 * j + 1] -= fy
             if frictional:
-                at += ti
-            if j == cur:
-                # (a body paired with its own image: its two sums meet in memory, in order)
-                force[2 * cur] = ax
-                force[2 * cur + 1] = ay
-                torque[cur] = at
-                force[2 * j] -= fx
-                force[2 * j + 1] -= fy
-                if frictional:
-                    torque[j] += tj
-                ax = force[2 * cur]
-                ay = force[2 * cur + 1]
-                at = torque[cur]
-            else:
-                force[2 * j] -= fx
-                force[2 * j + 1] -= fy
-                if frictional:
-                    torque[j] += tj
+                torque[i] += ti
+                torque[j] += tj
             s00 += gx * bx
             s01 += gx * by
             s10 += gy * bx
@@ -325,10 +311,6 @@ def contact_sum(nt, touch, pi, pj, r_tx, r_ty, r_nx, r_ny, r_fnx, r_fny, r_ti, r
             out_s[4 * live + 2] = gy * bx
             out_s[4 * live + 3] = gy * by
             live += 1
-    if accumulate and have:
-        force[2 * cur] = ax
-        force[2 * cur + 1] = ay
-        torque[cur] = at
     return live, s00, s01, s10, s11
 
 
