@@ -111,14 +111,17 @@ def _kernels():
                     yy[i] = yy[i] * a + b
         return y[0, 0]
 
-    @njit(cache=True)
+    # error_model="numpy" as the engine's loops (reference_engine.kernels._compile): numba's
+    # default checks every division for zero, which keeps the loop scalar (measured 3.8x the
+    # cost of a division here)
+    @njit(cache=True, error_model="numpy")
     def sqrts(x, out, reps):
         for _ in range(reps):
             for i in range(x.size):
                 out[i] = math.sqrt(x[i])
         return out[0]
 
-    @njit(cache=True)
+    @njit(cache=True, error_model="numpy")
     def divs(x, y, out, reps):
         for _ in range(reps):
             for i in range(x.size):

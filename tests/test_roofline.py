@@ -57,3 +57,16 @@ def test_bounds_are_counts_over_rates():
          "times_the_bound": 2.0}]})
     assert "| exact | 1 | 42.0 | 6.0 | 21.0 | 2.0 |" in text
     assert "200 adds and multiplies" in text and not np.isnan(one["memory_ns"])
+
+
+def test_division_and_sqrt_kernels_use_the_engines_error_model():
+    # numba's default error model checks each division for zero, which keeps the measuring loop
+    # scalar (3.8x the cost of the engine's vectorised divisions, measured): the bound would
+    # then not be the engine's
+    from harness.roofline import _kernels
+    from reference_engine import kernels
+
+    *_, sqrts, divs = _kernels()
+    for fn in (sqrts, divs):
+        assert fn.targetoptions.get("error_model") == "numpy"
+    assert kernels.advance_exact.targetoptions.get("error_model") == "numpy"
