@@ -87,9 +87,13 @@ def main(argv=None) -> int:
     phase = PhasePlan("shear", 10 ** 12, args.frame_steps, 0.0, bk.SHEAR["p0"], bk.SHEAR["rate_max"],
                       bk.SHEAR["gain"], bk.SHEAR["shear_rate"])
 
-    class _Plan:   # what _burst reads from a RunPlan
+    class _Plan:   # what _burst reads from a RunPlan: the lags, and one phase for every step
         burst_lags = lags
         phases = (phase,)
+
+        @staticmethod
+        def phase_at(step: int):
+            return phase
 
     with tempfile.TemporaryDirectory() as tmp:
         w = TrajectoryWriter(Path(tmp) / "t.h5", n_particles=sim.n, radius=sim.radius, mass=sim.mass,

@@ -18,11 +18,11 @@ A slot that is not in contact holds zeros in ``fs``, ``out_fn`` and (threaded) `
 threaded call), so a slot that stays apart costs no stores.
 
 The work of a step runs block by block (:data:`BLOCK` slots), in three passes per block
-(docs/performance.md §4.3): :func:`contact_test` finds the slots in contact (branch-free but for
-the rare contact that starts or ends), :func:`contact_law` computes the law over those contacts
-only (no branches: LLVM vectorises it) into scratch rows, and :func:`contact_sum` stores the
-history and sums forces, torques and stress in slot order. A block's slots and rows stay in
-cache between the passes.
+(docs/performance.md §4.3): :func:`contact_test` finds the slots in contact (a vectorised loop
+of per-slot codes, then a scalar one that lists the contacts and takes the rare slots apart),
+:func:`contact_law` computes the law over those contacts only (no branches: LLVM vectorises it)
+into scratch rows, and :func:`contact_sum` stores the history and sums forces, torques and
+stress in slot order. A block's slots and rows stay in cache between the passes.
 """
 from __future__ import annotations
 
@@ -326,8 +326,8 @@ def pair_forces(m, pi, pj, cimg, pos, vel, omega, radius, h00, h01, h10, h11, k0
                 rows):
     """Every slot of the list; returns how many overlaps exceed ``overlap_limit`` x the smaller
     radius (blow-up). The stress of this step's contacts goes to ``stress`` (2x2, see
-    :func:`reference_engine.control.stress_from_sums`). ``touch``, ``codes`` and ``rows``: scratch, one
-    block per chunk (:func:`scratch`).
+    :func:`reference_engine.control.stress_from_sums`). ``touch``, ``codes`` and ``rows``:
+    scratch, one block per chunk (:func:`scratch`).
 
     ``accumulate`` (serial flavours only) adds each contact's force and torques to its bodies;
     otherwise they are stored per slot and :func:`reference_engine.integrate.newton_update`
@@ -377,17 +377,17 @@ def pair_forces(m, pi, pj, cimg, pos, vel, omega, radius, h00, h01, h10, h11, k0
         for b0 in range(0, m, BLOCK):
             b1 = min(b0 + BLOCK, m)
             nt = CONTACT_TEST(b0, b1, pi, pj, cimg1, pos1, radius, h00, h01, h10, h11, young,
-                              poisson, active, nold1, fs1, knks1, out_fn1, out_f1, out_t1, tch, cod,
-                              accumulate)
-            nbad += CONTACT_LAW(nt, tch, pi, pj, cimg1, pos1, vel1, omega, radius, h00, h01, h10, h11,
-                                k00, k01, k10, k11, dt, tan2, nold1, fs1, knks1, rw[R_TX], rw[R_TY],
-                                rw[R_NX], rw[R_NY], rw[R_FNX], rw[R_FNY], rw[R_TI], rw[R_TJ],
-                                rw[R_BX], rw[R_BY], overlap_limit, frictional)
+                              poisson, active, nold1, fs1, knks1, out_fn1, out_f1, out_t1, tch,
+                              cod, accumulate)
+            nbad += CONTACT_LAW(nt, tch, pi, pj, cimg1, pos1, vel1, omega, radius, h00, h01, h10,
+                                h11, k00, k01, k10, k11, dt, tan2, nold1, fs1, knks1, rw[R_TX],
+                                rw[R_TY], rw[R_NX], rw[R_NY], rw[R_FNX], rw[R_FNY], rw[R_TI],
+                                rw[R_TJ], rw[R_BX], rw[R_BY], overlap_limit, frictional)
             _, s00, s01, s10, s11 = CONTACT_SUM(nt, tch, pi, pj, rw[R_TX], rw[R_TY], rw[R_NX],
                                                 rw[R_NY], rw[R_FNX], rw[R_FNY], rw[R_TI],
-                                                rw[R_TJ], rw[R_BX], rw[R_BY], nold1, fs1, out_fn1,
-                                                out_f1, out_t1, force1, torque, out_s1, 0, s00, s01,
-                                                s10, s11, frictional, accumulate)
+                                                rw[R_TJ], rw[R_BX], rw[R_BY], nold1, fs1,
+                                                out_fn1, out_f1, out_t1, force1, torque, out_s1,
+                                                0, s00, s01, s10, s11, frictional, accumulate)
     else:
         # One chunk of slots per thread (``nchunks``); each packs the stress terms of its
         # contacts at the start of its range of out_s (counts[c] of them), summed in order after
@@ -402,18 +402,19 @@ def pair_forces(m, pi, pj, cimg, pos, vel, omega, radius, h00, h01, h10, h11, k0
             live = lo
             for b0 in range(lo, hi, BLOCK):
                 b1 = min(b0 + BLOCK, hi)
-                nt = CONTACT_TEST(b0, b1, pi, pj, cimg1, pos1, radius, h00, h01, h10, h11, young,
-                                  poisson, active, nold1, fs1, knks1, out_fn1, out_f1, out_t1, tch, cod,
-                                  accumulate)
-                nbad += CONTACT_LAW(nt, tch, pi, pj, cimg1, pos1, vel1, omega, radius, h00, h01, h10,
-                                    h11, k00, k01, k10, k11, dt, tan2, nold1, fs1, knks1, rw[R_TX],
-                                    rw[R_TY], rw[R_NX], rw[R_NY], rw[R_FNX], rw[R_FNY], rw[R_TI],
-                                    rw[R_TJ], rw[R_BX], rw[R_BY], overlap_limit, frictional)
+                nt = CONTACT_TEST(b0, b1, pi, pj, cimg1, pos1, radius, h00, h01, h10, h11,
+                                  young, poisson, active, nold1, fs1, knks1, out_fn1, out_f1,
+                                  out_t1, tch, cod, accumulate)
+                nbad += CONTACT_LAW(nt, tch, pi, pj, cimg1, pos1, vel1, omega, radius, h00, h01,
+                                    h10, h11, k00, k01, k10, k11, dt, tan2, nold1, fs1, knks1,
+                                    rw[R_TX], rw[R_TY], rw[R_NX], rw[R_NY], rw[R_FNX], rw[R_FNY],
+                                    rw[R_TI], rw[R_TJ], rw[R_BX], rw[R_BY], overlap_limit,
+                                    frictional)
                 live, _, _, _, _ = CONTACT_SUM(nt, tch, pi, pj, rw[R_TX], rw[R_TY], rw[R_NX],
                                                rw[R_NY], rw[R_FNX], rw[R_FNY], rw[R_TI], rw[R_TJ],
-                                               rw[R_BX], rw[R_BY], nold1, fs1, out_fn1, out_f1, out_t1,
-                                               force1, torque, out_s1, live, 0.0, 0.0, 0.0, 0.0,
-                                               frictional, accumulate)
+                                               rw[R_BX], rw[R_BY], nold1, fs1, out_fn1, out_f1,
+                                               out_t1, force1, torque, out_s1, live, 0.0, 0.0,
+                                               0.0, 0.0, frictional, accumulate)
             counts[c] = live - lo
         for c in range(nchunks):
             lo = c * m // nchunks

@@ -227,9 +227,8 @@ def _advance(nsteps, nchunks, pos, vel, omega, force, torque, mass, inertia, rad
             out_t[s, 1] = 0.0
     for it in range(nsteps):
         st = _step_begin(pos, radius, cell, lst_i, lst_j, lst_c, act, nold, fs, knks, out_fn,
-                         out_f, out_t, alt_i,
-                         alt_j, alt_c, alt_act, alt_nold, alt_fs, alt_knks, row_ptr, jinc_ptr,
-                         jinc, xref, iv, fv, beyond)
+                         out_f, out_t, alt_i, alt_j, alt_c, alt_act, alt_nold, alt_fs, alt_knks,
+                         row_ptr, jinc_ptr, jinc, xref, iv, fv, beyond)
         if st != STATUS_OK:
             iv[I_STATUS_STEP] = iv[I_STEPS]
             return st
