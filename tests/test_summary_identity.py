@@ -21,6 +21,13 @@ from harness.trajectory import Trajectory
 
 GOLDEN = Path(__file__).resolve().parent / "data" / "summary_golden.json"
 REL, ABS = 1e-5, 1e-9
+#: The spectral exponent is a slope fitted to log E(k) values of order 1 summed in float32
+#: (BLAS): its rounding is absolute, ~1e-7 of those values, however near zero the slope is.
+#: OpenBLAS picks its kernels (and so its summation order) by CPU: the synthetic spectrum's
+#: slope of 6.2e-4 came out 0.00062286148 on the Xeon that wrote the golden file,
+#: 0.00062288932 with OPENBLAS_CORETYPE=Haswell (an AMD EPYC) and 0.00062287267 with
+#: Sandybridge, so its fields are compared to 1e-6 absolute.
+ABS_FLOAT32_SLOPE = 1e-6
 #: fixture name -> (store the optional per-step fields, analysis settings)
 FIXTURES = {
     "stored_mser": (True, {"tau_max": 0.5, "n_tau": 8}),
@@ -68,7 +75,8 @@ def _differences(a, b, path=""):
             return [f"{path}: length {len(a)} != {len(b)}"]
         return [d for i, (x, y) in enumerate(zip(a, b)) for d in _differences(x, y, f"{path}[{i}]")]
     if isinstance(a, float) and isinstance(b, (int, float)) and not isinstance(b, bool):
-        return [] if math.isclose(a, b, rel_tol=REL, abs_tol=ABS) else [f"{path}: {a} != {b}"]
+        abs_tol = ABS_FLOAT32_SLOPE if ".spectral_exponent." in path else ABS
+        return [] if math.isclose(a, b, rel_tol=REL, abs_tol=abs_tol) else [f"{path}: {a} != {b}"]
     return [] if (type(a) is type(b) and a == b) else [f"{path}: {a!r:.80} != {b!r:.80}"]
 
 
