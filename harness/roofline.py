@@ -34,7 +34,8 @@ Machine bounds, measured here with small compiled loops (exact arithmetic: no fa
 
 The bounds in ns per particle-step: memory, bytes / bandwidth at the footprint's size;
 arithmetic, flops / flop rate + square roots and divisions at their measured cost (as if the
-whole step vectorised as well as these loops: only the contact law does, docs/performance.md §4.3).
+whole step vectorised as well as these loops: the contact law and the contact test's first loop
+do, the rest of the pair pass does not, docs/performance.md §4.3).
 """
 from __future__ import annotations
 

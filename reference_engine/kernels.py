@@ -28,10 +28,9 @@ import types
 from typing import Optional
 
 import numba
+import numpy as np
 from numba import literally, njit
 from numba.core.compiler import CompilerBase, DefaultPassBuilder
-
-import numpy as np
 
 from reference_engine.contact import (BLOCK, N_ROWS, contact_law, contact_sum, contact_test,
                                       pair_forces)
