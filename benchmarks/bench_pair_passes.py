@@ -72,7 +72,7 @@ def compiled_loops(pair_forces, test, law, total):
             for b0 in range(0, m, block):
                 b1 = min(b0 + block, m)
                 nt = test(b0, b1, pi, pj, cimg, pos, radius, h[0, 0], h[0, 1], h[1, 0], h[1, 1],
-                          fv[1], fv[2], act, nold, fs, knks, out_fn, out_f, out_t, tch, cod, True)
+                          fv[1], fv[2], act, nold, fs, knks, out_fn, out_f, out_t, tch, cod)
                 count += nt
                 if upto >= 1:
                     count += law(nt, tch, pi, pj, cimg, pos, vel, omega, radius, h[0, 0], h[0, 1],

@@ -13,9 +13,9 @@ Evaluation order follows YADE's C++ expression by expression (written out in eac
 fused multiply-add, so that one step agrees with YADE to round-off (the order of the final force
 summation over contacts is the only difference left).
 
-A slot that is not in contact holds zeros in ``fs``, ``out_fn`` and (threaded) ``out_f`` and
-``out_t`` (set when the contact ends, and for every slot at a list build and at the start of a
-threaded call), so a slot that stays apart costs no stores.
+A slot that is not in contact holds zeros in ``fs``, ``out_fn``, ``out_f`` and ``out_t`` (set
+when the contact ends, in every flavour, and for every slot at a list build), so a slot that
+stays apart costs no stores.
 
 The work of a step runs block by block (:data:`BLOCK` slots), in three passes per block
 (docs/performance.md §4.3): :func:`contact_test` finds the slots in contact (a vectorised loop
@@ -52,8 +52,22 @@ def scratch(nchunks: int):
             np.zeros((nchunks, N_ROWS, BLOCK)))
 
 
+@njit(inline="always")
+def separation(s, i, j, cimg, pos, h00, h01, h10, h11):
+    """Ig2's d = (x_j + H c) - x_i of slot ``s`` (bodies ``i``, ``j``, image c), and H c; flat
+    views as in :func:`contact_test`. Returns (hcx, hcy, dx, dy). (Inlined into each pass, in
+    its flavour's arithmetic: numba inlines it before compiling, so the loops still vectorise.)"""
+    cx = float(cimg[2 * s])
+    cy = float(cimg[2 * s + 1])
+    hcx = h00 * cx + h01 * cy
+    hcy = h10 * cx + h11 * cy
+    dx = (pos[2 * j] + hcx) - pos[2 * i]
+    dy = (pos[2 * j + 1] + hcy) - pos[2 * i + 1]
+    return hcx, hcy, dx, dy
+
+
 def contact_test(b0, b1, pi, pj, cimg, pos, radius, h00, h01, h10, h11, young, poisson, active,
-                 nold, fs, knks, out_fn, out_f, out_t, touch, code, accumulate):
+                 nold, fs, knks, out_fn, out_f, out_t, touch, code):
     """Slots ``b0 .. b1-1``: list the slots in contact this step in ``touch`` (in slot order);
     returns how many. The pair arrays (``cimg``, ``nold``, ``fs``, ``knks``, ``out_*``) and
     ``pos`` come as flat views, x at 2k and y at 2k + 1 (as in the Newton loop: no row stride
@@ -71,7 +85,6 @@ def contact_test(b0, b1, pi, pj, cimg, pos, radius, h00, h01, h10, h11, young, p
     in slot order, takes the rare slots (in the band, starting, ending) apart and lists the
     contacts.
     """
-    literally(accumulate)
     nb = b1 - b0
     # unsigned loop indices (here and in the other passes): numba then skips the negative-index
     # wrap-around on each array access; the loop starts at 0 (a loop from a loaded lower bound
@@ -80,13 +93,7 @@ def contact_test(b0, b1, pi, pj, cimg, pos, radius, h00, h01, h10, h11, young, p
         s = np.uint32(k + np.uint64(b0))     # (slot indices fit: the list's arrays are int32)
         i = pi[s]
         j = pj[s]
-        cx = float(cimg[2 * s])
-        cy = float(cimg[2 * s + 1])
-        # Ig2: d = (x_j + H c) - x_i
-        hcx = h00 * cx + h01 * cy
-        hcy = h10 * cx + h11 * cy
-        dx = (pos[2 * j] + hcx) - pos[2 * i]
-        dy = (pos[2 * j + 1] + hcy) - pos[2 * i + 1]
+        _, _, dx, dy = separation(s, i, j, cimg, pos, h00, h01, h10, h11)
         rsum = radius[i] + radius[j]
         d2 = dx * dx + dy * dy
         r2 = rsum * rsum
@@ -102,12 +109,7 @@ def contact_test(b0, b1, pi, pj, cimg, pos, radius, h00, h01, h10, h11, young, p
             # in the band: the sign of u = r_i + r_j - |d| decides (the same expressions again)
             i = pi[s]
             j = pj[s]
-            cx = float(cimg[2 * s])
-            cy = float(cimg[2 * s + 1])
-            hcx = h00 * cx + h01 * cy
-            hcy = h10 * cx + h11 * cy
-            dx = (pos[2 * j] + hcx) - pos[2 * i]
-            dy = (pos[2 * j + 1] + hcy) - pos[2 * i + 1]
+            _, _, dx, dy = separation(s, i, j, cimg, pos, h00, h01, h10, h11)
             rsum = radius[i] + radius[j]
             d2 = dx * dx + dy * dy
             touching = (was or touching) and rsum - math.sqrt(d2) >= 0.0
@@ -129,11 +131,11 @@ def contact_test(b0, b1, pi, pj, cimg, pos, radius, h00, h01, h10, h11, young, p
                 fs[2 * s + 1] = 0.0
                 out_fn[2 * s] = 0.0
                 out_fn[2 * s + 1] = 0.0
-                if not accumulate:
-                    out_f[2 * s] = 0.0
-                    out_f[2 * s + 1] = 0.0
-                    out_t[2 * s] = 0.0
-                    out_t[2 * s + 1] = 0.0
+                # (serial flavours too: a threaded chunk after them reads every slot's)
+                out_f[2 * s] = 0.0
+                out_f[2 * s + 1] = 0.0
+                out_t[2 * s] = 0.0
+                out_t[2 * s + 1] = 0.0
         touch[n] = s
         n += 1 if touching else 0
     return n
@@ -159,16 +161,7 @@ def contact_law(nt, touch, pi, pj, cimg, pos, vel, omega, radius, h00, h01, h10,
         s = touch[e]
         i = pi[s]
         j = pj[s]
-        cx = float(cimg[2 * s])
-        cy = float(cimg[2 * s + 1])
-        hcx = h00 * cx + h01 * cy
-        hcy = h10 * cx + h11 * cy
-        xi = pos[2 * i]
-        yi = pos[2 * i + 1]
-        xj = pos[2 * j]
-        yj = pos[2 * j + 1]
-        dx = (xj + hcx) - xi
-        dy = (yj + hcy) - yi
+        hcx, hcy, dx, dy = separation(s, i, j, cimg, pos, h00, h01, h10, h11)
         ri = radius[i]
         rj = radius[j]
         rsum = ri + rj
@@ -185,8 +178,8 @@ def contact_law(nt, touch, pi, pj, cimg, pos, vel, omega, radius, h00, h01, h10,
         r_fny[e] = fnm * ny
         r_ti[e] = u
         # getStress: branch x_i - x_j - H c (not -d: YADE evaluates it in this order)
-        r_bx[e] = (xi - xj) - hcx
-        r_by[e] = (yi - yj) - hcy
+        r_bx[e] = (pos[2 * i] - pos[2 * j]) - hcx
+        r_by[e] = (pos[2 * i + 1] - pos[2 * j + 1]) - hcy
         nbad += 1 if u > overlap_limit * min(ri, rj) else 0
     if not frictional:
         for e in range(np.uint64(nt)):
@@ -378,7 +371,7 @@ def pair_forces(m, pi, pj, cimg, pos, vel, omega, radius, h00, h01, h10, h11, k0
             b1 = min(b0 + BLOCK, m)
             nt = CONTACT_TEST(b0, b1, pi, pj, cimg1, pos1, radius, h00, h01, h10, h11, young,
                               poisson, active, nold1, fs1, knks1, out_fn1, out_f1, out_t1, tch,
-                              cod, accumulate)
+                              cod)
             nbad += CONTACT_LAW(nt, tch, pi, pj, cimg1, pos1, vel1, omega, radius, h00, h01, h10,
                                 h11, k00, k01, k10, k11, dt, tan2, nold1, fs1, knks1, rw[R_TX],
                                 rw[R_TY], rw[R_NX], rw[R_NY], rw[R_FNX], rw[R_FNY], rw[R_TI],
@@ -404,7 +397,7 @@ def pair_forces(m, pi, pj, cimg, pos, vel, omega, radius, h00, h01, h10, h11, k0
                 b1 = min(b0 + BLOCK, hi)
                 nt = CONTACT_TEST(b0, b1, pi, pj, cimg1, pos1, radius, h00, h01, h10, h11,
                                   young, poisson, active, nold1, fs1, knks1, out_fn1, out_f1,
-                                  out_t1, tch, cod, accumulate)
+                                  out_t1, tch, cod)
                 nbad += CONTACT_LAW(nt, tch, pi, pj, cimg1, pos1, vel1, omega, radius, h00, h01,
                                     h10, h11, k00, k01, k10, k11, dt, tan2, nold1, fs1, knks1,
                                     rw[R_TX], rw[R_TY], rw[R_NX], rw[R_NY], rw[R_FNX], rw[R_FNY],

@@ -216,14 +216,6 @@ def _advance(nsteps, nchunks, pos, vel, omega, force, torque, mass, inertia, rad
     touch = np.zeros((nscratch, BLOCK), np.uint32)
     codes = np.zeros((nscratch, BLOCK), np.uint8)
     rows = np.zeros((nscratch, N_ROWS, BLOCK))
-    if not SERIAL:
-        # a slot apart holds zero per-slot forces; a serial chunk before this one did not
-        # keep them (it adds to the bodies directly)
-        for s in range(iv[I_M]):
-            out_f[s, 0] = 0.0
-            out_f[s, 1] = 0.0
-            out_t[s, 0] = 0.0
-            out_t[s, 1] = 0.0
     for it in range(nsteps):
         st = _step_begin(pos, radius, cell, lst_i, lst_j, lst_c, act, nold, fs, knks, out_fn,
                          out_f, out_t, alt_i, alt_j, alt_c, alt_act, alt_nold, alt_fs, alt_knks,
