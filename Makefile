@@ -11,6 +11,9 @@ STAMP      := $(VENV)/.installed
 SUDO       := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 APT        := DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get
 PYTEST_ARGS ?=
+# pytest-xdist workers: one test file per worker at a time (--dist loadfile keeps a module's
+# fixtures in one process); 2 matches the CI machine's cores
+PYTEST_WORKERS ?= 2
 
 export NUMBA_CACHE_DIR ?= $(CURDIR)/.numba_cache
 export NUMBA_THREADING_LAYER ?= omp
@@ -41,7 +44,7 @@ demo: setup
 	$(VENV)/bin/harness demo
 
 test: setup
-	@$(PY) -m pytest $(PYTEST_ARGS); rc=$$?; \
+	@$(PY) -m pytest -n $(PYTEST_WORKERS) --dist loadfile $(PYTEST_ARGS); rc=$$?; \
 	if [ $$rc -eq 5 ]; then echo "make test: pytest collected no tests (exit code 5); a run that tests nothing is a failure"; exit 1; fi; \
 	exit $$rc
 
