@@ -24,18 +24,34 @@ body's position, velocity, spin and radius from the slots are counted once per b
 partners were near in the list when it was built). This is the traffic a step must move at
 least; the real one is higher where a gather misses the cache.
 
+Indirect accesses per step (loads, stores and read-modify-write adds through an index, which a
+vectorised loop makes one element at a time: LLVM emits no gather instructions here), counted
+from the same lines: :data:`INDIRECT_LOADS_PER_SLOT` (the test's body data),
+:data:`INDIRECT_LOADS_PER_CONTACT`, :data:`INDIRECT_STORES_PER_CONTACT` and
+:data:`INDIRECT_ADDS_PER_CONTACT` (the law and the sums reach a contact's slot data through the
+contact list and its bodies' data through the slot; the serial sums add into the bodies), and
+the threaded flavours' extras (:data:`THREADED_INDIRECT`).
+
 Machine bounds, measured here with small compiled loops (exact arithmetic: no fastmath):
 
 * streaming bandwidth: the triad ``a = b + s c`` over float64 arrays of about the engine's
   footprint at N (cache-resident at N = 4000 here) and of 300 MB (main memory), on 1 and 2
   threads;
 * arithmetic: ``y = y * a + b`` over an L1-resident array (vectorised by LLVM), in flops per
-  second; and the cost of one square root and one division in a vectorised loop.
+  second; and the cost of one square root and one division in a vectorised loop;
+* indirect access, in loops that make several accesses through each index as the passes do:
+  the cost of one load through the engine's own slot list (x and y of two body arrays for each
+  slot's body i), of one store through its contact list (three pairs per
+  contact), and of one add into a body (force and torque of i and j for each contact, in slot
+  order: the serial sums' read-modify-write, with their repeats of a body in consecutive
+  contacts).
 
 The bounds in ns per particle-step: memory, bytes / bandwidth at the footprint's size;
 arithmetic, flops / flop rate + square roots and divisions at their measured cost (as if the
 whole step vectorised as well as these loops: the contact law and the contact test's first loop
-do, the rest of the pair pass does not, docs/performance.md §4.3).
+do, the rest of the pair pass does not, docs/performance.md §4.3); indirect access, each kind's
+count times its measured cost. Each bound counts one kind of work alone, as if the others were
+free; the step is slower than the largest, by how much the kinds fail to overlap.
 """
 from __future__ import annotations
 
@@ -78,6 +94,23 @@ BODY_ARRAYS = (("pos", 3), ("vel", 3), ("omega", 3), ("radius", 1), ("force", 4)
 THREADED_SLOT_ARRAYS = (("out_f", 1), ("out_t", 1), ("jinc", 1))
 THREADED_CONTACT_ARRAYS = (("out_f", 1), ("out_t", 1), ("out_s", 2))
 THREADED_BODY_ARRAYS = (("row_ptr", 1), ("jinc_ptr", 1), ("force", -2), ("torque", -2))
+
+#: Loads through an index per candidate slot: contact_test's first loop, the positions (4) and
+#: radii (2) of bodies i and j.
+INDIRECT_LOADS_PER_SLOT = 6
+#: Per contact: contact_law's first loop, through the contact list i, j, the image (2), kn (5),
+#: through i and j the positions (4) and radii (2); its second loop, through the list i, j, the
+#: image (2), n_old (2), F_s (2), ks (9), through i and j the velocities (4), spins (2) and radii
+#: (2); contact_sum, i and j through the list (2).
+INDIRECT_LOADS_PER_CONTACT = 30
+#: contact_sum's stores through the contact list: F_s (2), n_old (2), Fn (2).
+INDIRECT_STORES_PER_CONTACT = 6
+#: contact_sum's serial sums: force (4) and torque (2) of i and j, read, added, written.
+INDIRECT_ADDS_PER_CONTACT = 6
+#: Threaded flavours instead of the adds: per contact the stores of its force (2) and torques
+#: (2) into its slot; per slot the per-body gather's loads through the incidence list of the
+#: j side (force 2, torque 1; the i side's slots are contiguous).
+THREADED_INDIRECT = {"stores_per_contact": 4, "loads_per_slot": 3, "adds_per_contact": -6}
 
 
 def _kernels():
@@ -129,7 +162,48 @@ def _kernels():
                 out[i] = x[i] / y[i]
         return out[0]
 
-    return triad, triad_threads, muladd, sqrts, divs
+    # the access loops: indirect accesses and no arithmetic, several through each index as in
+    # the engine's passes (which amortises the loop's own work); unsigned indices and
+    # error_model="numpy" as there, so the loads vectorise as theirs do
+    @njit(cache=True, error_model="numpy")
+    def gather_pairs(idx, x, y, out, reps):
+        for _ in range(reps):
+            for k in range(np.uint64(idx.size)):
+                i = idx[k]
+                out[4 * k] = x[2 * i]
+                out[4 * k + 1] = x[2 * i + 1]
+                out[4 * k + 2] = y[2 * i]
+                out[4 * k + 3] = y[2 * i + 1]
+        return out[0]
+
+    @njit(cache=True, error_model="numpy")
+    def scatter_pairs(idx, v, a, b, c, reps):
+        for _ in range(reps):
+            for k in range(np.uint64(idx.size)):
+                s = idx[k]
+                a[2 * s] = v[k]
+                a[2 * s + 1] = v[k]
+                b[2 * s] = v[k]
+                b[2 * s + 1] = v[k]
+                c[2 * s] = v[k]
+                c[2 * s + 1] = v[k]
+        return a[0]
+
+    @njit(cache=True, error_model="numpy")
+    def add_pairs(ii, jj, v, f, t, reps):
+        for _ in range(reps):
+            for k in range(np.uint64(ii.size)):
+                i = ii[k]
+                j = jj[k]
+                f[2 * i] += v[k]
+                f[2 * i + 1] += v[k]
+                f[2 * j] -= v[k]
+                f[2 * j + 1] -= v[k]
+                t[i] += v[k]
+                t[j] += v[k]
+        return f[0]
+
+    return triad, triad_threads, muladd, sqrts, divs, gather_pairs, scatter_pairs, add_pairs
 
 
 def _best(fn, *args, repeats: int = 5) -> float:
@@ -142,11 +216,15 @@ def _best(fn, *args, repeats: int = 5) -> float:
     return best
 
 
-def machine_bounds(footprint_bytes: float, threads: tuple = (1, 2)) -> dict:
-    """Measured bandwidths [GB/s] and arithmetic rates (see the module docstring)."""
+def machine_bounds(footprint_bytes: float, threads: tuple = (1, 2),
+                   slot_bodies: Optional[tuple] = None,
+                   contact_slots: Optional[np.ndarray] = None, n_bodies: int = 0) -> dict:
+    """Measured bandwidths [GB/s], arithmetic rates and (given the engine's index arrays: each
+    slot's bodies i and j, the slots in contact, the number of bodies) the costs [ns] of one
+    indirect load, store and add (see the module docstring)."""
     import numba
 
-    triad, triad_threads, muladd, sqrts, divs = _kernels()
+    triad, triad_threads, muladd, sqrts, divs, gather_pairs, scatter_pairs, add_pairs = _kernels()
     out: dict = {"bandwidth_gb_s": {}, "flops_g_s": {}}
     for label, total in (("footprint", footprint_bytes), ("main memory", 3.0e8)):
         n = max(1024, int(total / 24))
@@ -172,6 +250,23 @@ def machine_bounds(footprint_bytes: float, threads: tuple = (1, 2)) -> dict:
     reps = 20000
     out["sqrt_ns"] = _best(sqrts, x, o, reps) / (m * reps) * 1e9
     out["div_ns"] = _best(divs, x, x[::-1].copy(), o, reps) / (m * reps) * 1e9
+    if slot_bodies is not None and contact_slots is not None and slot_bodies[0].size > 0:
+        bi = np.ascontiguousarray(slot_bodies[0], dtype=np.uint32)
+        bj = np.ascontiguousarray(slot_bodies[1], dtype=np.uint32)
+        cs = np.ascontiguousarray(contact_slots, dtype=np.uint32)
+        m = bi.size
+        body, body2 = np.ones(2 * n_bodies), np.ones(2 * n_bodies)
+        reps = max(1, int(1e7 / m))
+        t = _best(gather_pairs, bi, body, body2, np.zeros(4 * m), reps)
+        out["indirect_load_ns"] = t / (4 * m * reps) * 1e9
+        rows = [np.zeros(2 * m) for _ in range(3)]
+        t = _best(scatter_pairs, cs, np.ones(max(1, cs.size)), *rows, reps)
+        out["indirect_store_ns"] = t / (6 * max(1, cs.size) * reps) * 1e9
+        # the adds through the contacts' bodies, in slot order as the serial sums
+        ci, cj = bi[cs], bj[cs]
+        t = _best(add_pairs, ci, cj, np.ones(max(1, cs.size)), np.zeros(2 * n_bodies),
+                  np.zeros(n_bodies), reps)
+        out["indirect_add_ns"] = t / (6 * max(1, cs.size) * reps) * 1e9
     return out
 
 
@@ -196,25 +291,41 @@ def engine_counts(sim) -> dict:
               + per_body(BODY_ARRAYS))
     threaded = (serial + slots * per_slot(THREADED_SLOT_ARRAYS)
                 + contacts * per_slot(THREADED_CONTACT_ARRAYS) + per_body(THREADED_BODY_ARRAYS))
+    loads = slots * INDIRECT_LOADS_PER_SLOT + contacts * INDIRECT_LOADS_PER_CONTACT
+    stores = contacts * INDIRECT_STORES_PER_CONTACT
+    adds = contacts * INDIRECT_ADDS_PER_CONTACT
+    t = THREADED_INDIRECT
     return {"n": n, "slots_per_particle": slots, "contacts_per_particle": contacts,
             "flops": flops, "sqrts": sqrts, "divs": divs, "bytes_serial": serial,
-            "bytes_threaded": threaded}
+            "bytes_threaded": threaded,
+            "indirect_serial": {"loads": loads, "stores": stores, "adds": adds},
+            "indirect_threaded": {"loads": loads + slots * t["loads_per_slot"],
+                                  "stores": stores + contacts * t["stores_per_contact"],
+                                  "adds": adds + contacts * t["adds_per_contact"]}}
 
 
 def bounds_ns(counts: dict, machine: dict, threads: int) -> dict:
-    """Memory and arithmetic bounds [ns per particle-step] on ``threads`` threads."""
+    """Memory, arithmetic and (when the machine's access costs were measured) indirect-access
+    bounds [ns per particle-step] on ``threads`` threads (the access costs, measured on one
+    thread, divided among the threads)."""
     key = f"{threads} thread{'s' if threads > 1 else ''}"
     bw = machine["bandwidth_gb_s"][f"footprint, {key}"]
     nbytes = counts["bytes_serial" if threads == 1 else "bytes_threaded"]
     arith = (counts["flops"] / machine["flops_g_s"][key]
              + (counts["sqrts"] * machine["sqrt_ns"] + counts["divs"] * machine["div_ns"])
              / threads)
-    return {"memory_ns": nbytes / bw, "arithmetic_ns": arith}
+    out = {"memory_ns": nbytes / bw, "arithmetic_ns": arith}
+    if "indirect_load_ns" in machine:
+        c = counts["indirect_serial" if threads == 1 else "indirect_threaded"]
+        out["indirect_ns"] = (c["loads"] * machine["indirect_load_ns"]
+                              + c["stores"] * machine["indirect_store_ns"]
+                              + c["adds"] * machine["indirect_add_ns"]) / threads
+    return out
 
 
 def roofline(n: int = 4000, rows: Optional[list] = None, log=print) -> dict:
     """Counts at N, the machine's bounds, and (``rows``: ``harness bench`` rows at that N) how
-    far each flavour is from the larger bound."""
+    far each flavour is from the largest bound."""
     from harness.bench import P0, RATE_MAX, SHEAR_RATE, _memory_bytes, engine_params, sheared_packing
     from reference_engine.simulate import MODE_SHEAR, Simulation
 
@@ -222,7 +333,9 @@ def roofline(n: int = 4000, rows: Optional[list] = None, log=print) -> dict:
     sim.run(200, mode=MODE_SHEAR, p0=P0, gain=1.0, rate_max=RATE_MAX, shear_rate=SHEAR_RATE)
     counts = engine_counts(sim)
     counts["memory_bytes_per_particle"] = _memory_bytes(sim) / n
-    machine = machine_bounds(_memory_bytes(sim))
+    m = int(sim.iv[0])
+    machine = machine_bounds(_memory_bytes(sim), slot_bodies=(sim.lst_i[:m], sim.lst_j[:m]),
+                             contact_slots=np.flatnonzero(sim.act[:m]), n_bodies=n)
     out = {"counts": counts, "machine": machine, "flavours": []}
     for r in rows or []:
         if r.get("engine") != "reference" or r.get("n") != n:
@@ -251,11 +364,27 @@ def format_roofline(r: dict) -> str:
         lines.append(f"| vectorised multiply-add, {k} | {v:.1f} Gflop/s |")
     lines.append(f"| square root, vectorised loop | {m['sqrt_ns']:.2f} ns |")
     lines.append(f"| division, vectorised loop | {m['div_ns']:.2f} ns |")
+    indirect = "indirect_load_ns" in m
+    if indirect:
+        lines.append(f"| indirect load (slot list) | {m['indirect_load_ns']:.2f} ns |")
+        lines.append(f"| indirect store (contact list) | {m['indirect_store_ns']:.2f} ns |")
+        lines.append(f"| indirect add into a body (contacts' bodies) | {m['indirect_add_ns']:.2f} ns |")
+        for key, label in (("indirect_serial", "serial"), ("indirect_threaded", "threaded")):
+            if key in c:
+                a = c[key]
+                lines[0] += (f" Indirect accesses, {label}: {a['loads']:.1f} loads, "
+                             f"{a['stores']:.1f} stores, {a['adds']:.1f} adds.")
     if r["flavours"]:
-        lines += ["", "| flavour | threads | measured ns | memory bound ns | arithmetic bound ns "
-                  "| times the larger bound |", "|---|---|---|---|---|---|"]
+        head = "| flavour | threads | measured ns | memory bound ns | arithmetic bound ns "
+        rule = "|---|---|---|---|---|"
+        if indirect:
+            head += "| indirect-access bound ns "
+            rule += "---|"
+        lines += ["", head + "| times the largest bound |", rule + "---|"]
         for f in r["flavours"]:
-            lines.append(f"| {f['variant']} | {f['threads']} | {f['ns_per_particle_step']:.1f} | "
-                         f"{f['memory_ns']:.1f} | {f['arithmetic_ns']:.1f} | "
-                         f"{f['times_the_bound']:.1f} |")
+            row = (f"| {f['variant']} | {f['threads']} | {f['ns_per_particle_step']:.1f} | "
+                   f"{f['memory_ns']:.1f} | {f['arithmetic_ns']:.1f} | ")
+            if indirect:
+                row += f"{f['indirect_ns']:.1f} | "
+            lines.append(row + f"{f['times_the_bound']:.1f} |")
     return "\n".join(lines)

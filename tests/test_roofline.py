@@ -8,8 +8,11 @@ import numpy as np
 import pytest
 
 from harness.roofline import (DIVS_PER_BODY, DIVS_PER_CONTACT, FLOPS_PER_BODY, FLOPS_PER_CONTACT,
-                              FLOPS_PER_SLOT, SQRTS_PER_CONTACT, SQRTS_PER_SLOT, bounds_ns,
-                              engine_counts, format_roofline)
+                              FLOPS_PER_SLOT, INDIRECT_ADDS_PER_CONTACT,
+                              INDIRECT_LOADS_PER_CONTACT, INDIRECT_LOADS_PER_SLOT,
+                              INDIRECT_STORES_PER_CONTACT, SQRTS_PER_CONTACT, SQRTS_PER_SLOT,
+                              THREADED_INDIRECT, bounds_ns, engine_counts, format_roofline,
+                              machine_bounds)
 
 
 @pytest.fixture(scope="module")
@@ -38,6 +41,16 @@ def test_counts_follow_the_slots_contacts_and_array_layout(sheared):
     # F_s read and written, kn ks read, Fn written: 96 B; per body 304 B (the module's tables)
     assert c["bytes_serial"] == pytest.approx(17 * slots + 96 * contacts + 304)
     assert c["bytes_threaded"] > c["bytes_serial"]
+    a = c["indirect_serial"]
+    assert a["loads"] == pytest.approx(slots * INDIRECT_LOADS_PER_SLOT
+                                       + contacts * INDIRECT_LOADS_PER_CONTACT)
+    assert a["stores"] == pytest.approx(contacts * INDIRECT_STORES_PER_CONTACT)
+    assert a["adds"] == pytest.approx(contacts * INDIRECT_ADDS_PER_CONTACT)
+    # threaded: no adds into bodies (per-slot stores and a per-body gather instead)
+    t = c["indirect_threaded"]
+    assert t["adds"] == pytest.approx(0.0)
+    assert t["loads"] == pytest.approx(a["loads"] + slots * THREADED_INDIRECT["loads_per_slot"])
+    assert t["stores"] > a["stores"]
 
 
 def test_bounds_are_counts_over_rates():
@@ -59,6 +72,36 @@ def test_bounds_are_counts_over_rates():
     assert "200 adds and multiplies" in text and not np.isnan(one["memory_ns"])
 
 
+def test_indirect_bound_is_counts_times_costs():
+    counts = {"flops": 200.0, "sqrts": 2.0, "divs": 6.0, "bytes_serial": 600.0,
+              "bytes_threaded": 900.0, "n": 4000, "slots_per_particle": 2.0,
+              "contacts_per_particle": 1.2, "memory_bytes_per_particle": 1000.0,
+              "indirect_serial": {"loads": 50.0, "stores": 6.0, "adds": 8.0},
+              "indirect_threaded": {"loads": 60.0, "stores": 10.0, "adds": 0.0}}
+    machine = {"bandwidth_gb_s": {"footprint, 1 thread": 100.0, "footprint, 2 threads": 150.0},
+               "flops_g_s": {"1 thread": 20.0, "2 threads": 40.0}, "sqrt_ns": 1.0, "div_ns": 1.5,
+               "indirect_load_ns": 0.5, "indirect_store_ns": 1.0, "indirect_add_ns": 2.0}
+    one = bounds_ns(counts, machine, 1)
+    assert one["indirect_ns"] == pytest.approx(25.0 + 6.0 + 16.0)
+    two = bounds_ns(counts, machine, 2)
+    assert two["indirect_ns"] == pytest.approx((30.0 + 10.0) / 2)
+    text = format_roofline({"counts": counts, "machine": machine, "flavours": [
+        {"variant": "exact", "threads": 1, "ns_per_particle_step": 94.0, **one,
+         "times_the_bound": 2.0}]})
+    assert "| exact | 1 | 94.0 | 6.0 | 21.0 | 47.0 | 2.0 |" in text
+    assert "50.0 loads, 6.0 stores, 8.0 adds" in text
+
+
+def test_indirect_costs_are_measured_on_the_engines_lists(sheared):
+    m = int(sheared.iv[0])
+    got = machine_bounds(1e6, threads=(1,), slot_bodies=(sheared.lst_i[:m], sheared.lst_j[:m]),
+                         contact_slots=np.flatnonzero(sheared.act[:m]), n_bodies=sheared.n)
+    for key in ("indirect_load_ns", "indirect_store_ns", "indirect_add_ns"):
+        # a real access costs more than nothing and less than a main-memory miss (~100 ns)
+        assert 0.0 < got[key] < 100.0
+    assert "indirect_load_ns" not in machine_bounds(1e6, threads=(1,))
+
+
 def test_division_and_sqrt_kernels_use_the_engines_error_model():
     # numba's default error model checks each division for zero, which keeps the measuring loop
     # scalar (3.8x the cost of the engine's vectorised divisions, measured): the bound would
@@ -66,7 +109,7 @@ def test_division_and_sqrt_kernels_use_the_engines_error_model():
     from harness.roofline import _kernels
     from reference_engine import kernels
 
-    *_, sqrts, divs = _kernels()
+    _, _, _, sqrts, divs, *_ = _kernels()
     for fn in (sqrts, divs):
         assert fn.targetoptions.get("error_model") == "numpy"
     assert kernels.advance_exact.targetoptions.get("error_model") == "numpy"
