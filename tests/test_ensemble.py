@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import yaml
 
-from harness.caseio import CaseError, case_hash, load_case, parse_case
+from harness.caseio import CaseError, load_case, parse_case
 from harness.ensemble import ensemble_checks, seed_case_text, welch, with_seeds
 
 ROOT = Path(__file__).resolve().parent.parent
