@@ -1,7 +1,7 @@
 """Where the pair pass's time goes: its three passes timed apart on the kernel benchmark's state.
 
     .venv/bin/python benchmarks/bench_pair_passes.py [--n 4000] [--variant exact] [--reps 2000]
-        [--repeats 7]
+        [--repeats 7] [--law-parts]
 
 On the sheared packing of ``benchmarks/bench_engine_kernels.py`` (its protocol, serial
 flavour of ``--variant``), compiled loops call, ``--reps`` times over the whole list block by
@@ -13,12 +13,20 @@ of ``--repeats`` of each counts. Then the whole step (``Simulation.run``, the fa
 cost; the step minus ``pair_forces`` is the rest (Newton, list check, servo). The positions do
 not move between calls, so the test and the law see the same contacts every time (the shear
 force keeps growing: the Coulomb cap is active as in a run).
+
+``--law-parts`` (exact only) then times, on the same state and interleaved, copies of the law
+each without one part (:data:`LAW_PARTS`: a gather replaced by a read of a row the law has
+written, a root or a division by a multiplication): a diagnostic of what the law's time is
+made of, whose results are not physics (the bits change). The parts do not add up: removing
+one frees registers and ports for the rest.
 """
 from __future__ import annotations
 
 import argparse
+import inspect
 import os
 import sys
+import textwrap
 import time
 from pathlib import Path
 
@@ -29,6 +37,48 @@ from numba import njit  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import bench_engine_kernels as B  # noqa: E402
+
+
+#: Copies of contact.contact_law without one part each: (label, [(source text, replacement)]).
+LAW_PARTS = (
+    ("nothing (the copy, compiled alike: the control)", []),
+    ("the gathers of the velocities and spins", [
+        ("vel[2 * j]", "r_bx[e]"), ("vel[2 * i]", "r_by[e]"), ("vel[2 * j + 1]", "r_bx[e]"),
+        ("vel[2 * i + 1]", "r_by[e]"), ("omega[j]", "r_tj[e]"), ("omega[i]", "r_tj[e]")]),
+    ("the gathers of the history (n_old, F_s, ks)", [
+        ("f0 = fs[2 * s]", "f0 = r_bx[e]"), ("f1 = fs[2 * s + 1]", "f1 = r_by[e]"),
+        ("nold[2 * s] * ny - nold[2 * s + 1] * nx", "r_bx[e] * ny - r_by[e] * nx"),
+        ("ks = knks[2 * s + 1]", "ks = r_bx[e]")]),
+    ("the gathers of the positions and image, and d", [
+        ("hcx, hcy, dx, dy = separation(s, i, j, cimg, pos, h00, h01, h10, h11)",
+         "hcx, hcy, dx, dy = r_tx[e], r_ty[e], r_bx[e] + 1.0, r_by[e] + 1.0"),
+        ("(pos[2 * i] - pos[2 * j]) - hcx", "dx - hcx"),
+        ("(pos[2 * i + 1] - pos[2 * j + 1]) - hcy", "dy - hcy")]),
+    ("the root of |d|^2", [("dist = math.sqrt(d2)", "dist = d2 * 0.5")]),
+    ("the divisions of n", [("nx = dx / dist", "nx = dx * dist"), ("ny = dy / dist", "ny = dy * dist")]),
+    ("the division of alpha", [("alpha = rsum / (rsum - u)", "alpha = rsum * (rsum - u)")]),
+    ("Coulomb's roots and ratio", [("ratio = math.sqrt(maxfs) / math.sqrt(fs2)",
+                                    "ratio = maxfs * fs2")]),
+)
+
+
+def law_source_without(subs, contact) -> str:
+    """The source of contact.contact_law with the replacements ``subs`` (each must be there)."""
+    src = textwrap.dedent(inspect.getsource(contact.contact_law))
+    for old, new in subs:
+        if old not in src:
+            raise SystemExit(f"bench_pair_passes.py: LAW_PARTS: '{old}' is no longer in "
+                             "reference_engine/contact.py's contact_law; update LAW_PARTS")
+        src = src.replace(old, new)
+    return src
+
+
+def law_without(subs, kernels, contact):
+    """contact.contact_law with the replacements ``subs``, compiled as the exact flavour's law
+    (error_model numpy, noalias)."""
+    glb = dict(contact.contact_law.__globals__)
+    exec(compile(law_source_without(subs, contact), "<contact_law, a part removed>", "exec"), glb)
+    return njit(error_model="numpy", pipeline_class=kernels._NoAliasCompiler)(glb["contact_law"])
 
 
 def compiled_loops(pair_forces, test, law, total):
@@ -94,7 +144,11 @@ def main(argv=None) -> int:
     ap.add_argument("--variant", choices=("exact", "fast"), default="exact")
     ap.add_argument("--reps", type=int, default=2000)
     ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--law-parts", action="store_true",
+                    help="also time copies of the law without one part each (LAW_PARTS)")
     args = ap.parse_args(argv)
+    if args.law_parts and args.variant != "exact":
+        ap.error("--law-parts compiles the exact flavour's law; use --variant exact")
 
     eng = B.load_engine("reference_engine")
     K = eng.kernels
@@ -138,7 +192,36 @@ def main(argv=None) -> int:
     print(f"  contact_sum             {t_cum[2] - t_cum[1]:6.1f}")
     print(f"  pair_forces (all)       {t_pf:6.1f}")
     print(f"  whole step              {t_step:6.1f}  (the rest: {t_step - t_pf:.1f})")
+    if args.law_parts:
+        law_parts(args, passes, pair_forces, K, C, arrays)
     return 0
+
+
+def law_parts(args, passes, pair_forces, K, C, arrays) -> None:
+    """The law and its copies without one part each, timed interleaved (the fastest of
+    ``--repeats``): ns per particle of the law pass (test and law, minus the test)."""
+    laws = [("the law as it is", passes["CONTACT_LAW"])]
+    laws += [(label, law_without(subs, K, C)) for label, subs in LAW_PARTS]
+    loops = []
+    for label, law in laws:
+        _, tp = compiled_loops(pair_forces, passes["CONTACT_TEST"], law, passes["CONTACT_SUM"])
+        for upto in (0, 1):
+            tp(upto, C.BLOCK, 1, *arrays)           # compile, warm the caches
+        loops.append((label, tp))
+    best = {label: [float("inf"), float("inf")] for label, _ in loops}
+    for _ in range(args.repeats):
+        for label, tp in loops:
+            for upto in (0, 1):
+                t = time.perf_counter()
+                tp(upto, C.BLOCK, args.reps, *arrays)
+                best[label][upto] = min(best[label][upto],
+                                        (time.perf_counter() - t) / args.reps / args.n * 1e9)
+    base = best[laws[0][0]][1] - best[laws[0][0]][0]
+    print("the law's parts (a diagnostic: each copy's results are not physics); ns per particle")
+    for label, (t_test, t_both) in best.items():
+        t = t_both - t_test
+        saved = "" if label == laws[0][0] else f"  (removing it saves {base - t:5.1f})"
+        print(f"  {label:48s} {t:6.1f}{saved}")
 
 
 if __name__ == "__main__":

@@ -25,3 +25,28 @@ def test_bench_pair_passes_runs(capsys):
     out = capsys.readouterr().out
     for name in ("contact_test", "contact_law", "contact_sum", "pair_forces (all)", "whole step"):
         assert name in out
+
+
+def test_bench_pair_passes_law_parts_still_match_the_law():
+    # each part's source text must still be in contact_law (else --law-parts stops and says
+    # which); the control copy compiles and gives the law's own results
+    import numpy as np
+    import bench_pair_passes
+    from reference_engine import contact, kernels
+
+    for _, subs in bench_pair_passes.LAW_PARTS:
+        assert bench_pair_passes.law_source_without(subs, contact) != ""
+    copy = bench_pair_passes.law_without([], kernels, contact)
+    rng = np.random.default_rng(5)
+    n, m = 4, 3
+    pos = rng.uniform(0.0, 2.0, 2 * n)
+    args = (np.arange(m, dtype=np.uint32), np.array([0, 1, 2], np.uint32),
+            np.array([1, 2, 3], np.uint32), np.zeros(2 * m, np.int32), pos,
+            rng.normal(size=2 * n), rng.normal(size=n), np.full(n, 1.5), 10.0, 0.0, 0.0, 10.0,
+            0.0, 0.1, 0.0, 0.0, 1e-3, 0.25, rng.normal(size=2 * m), rng.normal(size=2 * m),
+            np.full(2 * m, 1e4))
+    out_a = [np.zeros(m) for _ in range(10)]
+    out_b = [np.zeros(m) for _ in range(10)]
+    assert copy(m, *args, *out_a, 0.5, True) == contact.CONTACT_LAW(m, *args, *out_b, 0.5, True)
+    for a, b in zip(out_a, out_b):
+        assert np.array_equal(a, b)
