@@ -366,9 +366,9 @@ def format_roofline(r: dict) -> str:
     lines.append(f"| division, vectorised loop | {m['div_ns']:.2f} ns |")
     indirect = "indirect_load_ns" in m
     if indirect:
-        lines.append(f"| indirect load (slot list) | {m['indirect_load_ns']:.2f} ns |")
-        lines.append(f"| indirect store (contact list) | {m['indirect_store_ns']:.2f} ns |")
-        lines.append(f"| indirect add into a body (contacts' bodies) | {m['indirect_add_ns']:.2f} ns |")
+        lines.append(f"| load through the slot list | {m['indirect_load_ns']:.2f} ns |")
+        lines.append(f"| store through the contact list | {m['indirect_store_ns']:.2f} ns |")
+        lines.append(f"| add into a contact's body | {m['indirect_add_ns']:.2f} ns |")
         for key, label in (("indirect_serial", "serial"), ("indirect_threaded", "threaded")):
             if key in c:
                 a = c[key]
