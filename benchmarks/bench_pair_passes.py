@@ -209,8 +209,11 @@ def law_parts(args, passes, pair_forces, K, C, arrays) -> None:
             tp(upto, C.BLOCK, 1, *arrays)           # compile, warm the caches
         loops.append((label, tp))
     best = {label: [float("inf"), float("inf")] for label, _ in loops}
+    restore = loops[0][1]
     for _ in range(args.repeats):
         for label, tp in loops:
+            # the law's own rows first: a copy reads rows it has not written in that call
+            restore(1, C.BLOCK, 1, *arrays)
             for upto in (0, 1):
                 t = time.perf_counter()
                 tp(upto, C.BLOCK, args.reps, *arrays)
