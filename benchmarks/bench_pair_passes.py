@@ -75,10 +75,11 @@ def law_source_without(subs, contact) -> str:
 
 def law_without(subs, kernels, contact):
     """contact.contact_law with the replacements ``subs``, compiled as the exact flavour's law
-    (error_model numpy, noalias)."""
+    (kernels._compile, uncached: the copy has no source file)."""
     glb = dict(contact.contact_law.__globals__)
     exec(compile(law_source_without(subs, contact), "<contact_law, a part removed>", "exec"), glb)
-    return njit(error_model="numpy", pipeline_class=kernels._NoAliasCompiler)(glb["contact_law"])
+    return kernels._compile(glb["contact_law"], "contact_law_part_removed", noalias=True,
+                            cache=False)
 
 
 def compiled_loops(pair_forces, test, law, total):

@@ -254,19 +254,18 @@ def machine_bounds(footprint_bytes: float, threads: tuple = (1, 2),
         bi = np.ascontiguousarray(slot_bodies[0], dtype=np.uint32)
         bj = np.ascontiguousarray(slot_bodies[1], dtype=np.uint32)
         cs = np.ascontiguousarray(contact_slots, dtype=np.uint32)
-        m = bi.size
+        n_slots, n_contacts = bi.size, max(1, cs.size)
         body, body2 = np.ones(2 * n_bodies), np.ones(2 * n_bodies)
-        reps = max(1, int(1e7 / m))
-        t = _best(gather_pairs, bi, body, body2, np.zeros(4 * m), reps)
-        out["indirect_load_ns"] = t / (4 * m * reps) * 1e9
-        rows = [np.zeros(2 * m) for _ in range(3)]
-        t = _best(scatter_pairs, cs, np.ones(max(1, cs.size)), *rows, reps)
-        out["indirect_store_ns"] = t / (6 * max(1, cs.size) * reps) * 1e9
+        reps = max(1, int(1e7 / n_slots))
+        t = _best(gather_pairs, bi, body, body2, np.zeros(4 * n_slots), reps)
+        out["indirect_load_ns"] = t / (4 * n_slots * reps) * 1e9
+        rows = [np.zeros(2 * n_slots) for _ in range(3)]
+        t = _best(scatter_pairs, cs, np.ones(n_contacts), *rows, reps)
+        out["indirect_store_ns"] = t / (6 * n_contacts * reps) * 1e9
         # the adds through the contacts' bodies, in slot order as the serial sums
-        ci, cj = bi[cs], bj[cs]
-        t = _best(add_pairs, ci, cj, np.ones(max(1, cs.size)), np.zeros(2 * n_bodies),
+        t = _best(add_pairs, bi[cs], bj[cs], np.ones(n_contacts), np.zeros(2 * n_bodies),
                   np.zeros(n_bodies), reps)
-        out["indirect_add_ns"] = t / (6 * max(1, cs.size) * reps) * 1e9
+        out["indirect_add_ns"] = t / (6 * n_contacts * reps) * 1e9
     return out
 
 

@@ -263,10 +263,12 @@ class _NoAliasCompiler(CompilerBase):
         return [DefaultPassBuilder.define_nopython_pipeline(self.state)]
 
 
-def _compile(py_fn, name: str, bind: Optional[dict] = None, noalias: bool = False, **flags):
+def _compile(py_fn, name: str, bind: Optional[dict] = None, noalias: bool = False,
+             cache: bool = True, **flags):
     """Compile ``py_fn`` under its own name (numba's cache file is keyed by the qualified name,
     not by the parallel/fastmath flags, so each flavour needs a distinct one), with ``bind``
-    added to the globals it sees (compile-time constants)."""
+    added to the globals it sees (compile-time constants). ``cache=False`` for a function with
+    no source file (benchmarks/bench_pair_passes.py's copies of the law)."""
     glb = dict(py_fn.__globals__)
     glb.update(bind or {})
     fn = types.FunctionType(py_fn.__code__, glb, name, py_fn.__defaults__, py_fn.__closure__)
@@ -276,7 +278,7 @@ def _compile(py_fn, name: str, bind: Optional[dict] = None, noalias: bool = Fals
         flags["pipeline_class"] = _NoAliasCompiler
     # error_model='numpy': a division by zero gives inf/nan as in YADE's C++ (and the blow-up
     # guard reports it) instead of a Python exception check on every division.
-    return njit(cache=True, error_model="numpy", **flags)(fn)
+    return njit(cache=cache, error_model="numpy", **flags)(fn)
 
 
 def _flavour(name: str, parallel: bool = False, **flags):
