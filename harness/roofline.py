@@ -37,8 +37,9 @@ Machine bounds, measured here with small compiled loops (exact arithmetic: no fa
 * streaming bandwidth: the triad ``a = b + s c`` over float64 arrays of about the engine's
   footprint at N (cache-resident at N = 4000 here) and of 300 MB (main memory), on 1 and 2
   threads;
-* arithmetic: ``y = y * a + b`` over an L1-resident array (vectorised by LLVM), in flops per
-  second; and the cost of one square root and one division in a vectorised loop;
+* arithmetic: four independent chains of multiply-adds per element of an L1-resident array
+  (vectorised by LLVM, no fused multiply-add), in flops per second; and the cost of one square
+  root and one division in a vectorised loop;
 * indirect access, in loops that make several accesses through each index as the passes do:
   the cost of one load through the engine's own slot list (x and y of two body arrays for each
   slot's body i), of one store through its contact list (three pairs per
@@ -95,6 +96,10 @@ THREADED_SLOT_ARRAYS = (("out_f", 1), ("out_t", 1), ("jinc", 1))
 THREADED_CONTACT_ARRAYS = (("out_f", 1), ("out_t", 1), ("out_s", 2))
 THREADED_BODY_ARRAYS = (("row_ptr", 1), ("jinc_ptr", 1), ("force", -2), ("torque", -2))
 
+#: Adds and multiplies per element of the arithmetic rate's loop (_kernels' muladd: four chains
+#: of four multiply-adds, then three adds).
+MULADD_FLOPS_PER_ELEMENT = 35
+
 #: Loads through an index per candidate slot: contact_test's first loop, the positions (4) and
 #: radii (2) of bodies i and j.
 INDIRECT_LOADS_PER_SLOT = 6
@@ -136,13 +141,35 @@ def _kernels():
                     aa[i] = bb[i] + s * cc[i]
         return a[0]
 
+    # MULADD_FLOPS_PER_ELEMENT adds and multiplies per element and one store: four independent
+    # chains keep the multiply and add units busy. (One multiply-add per element and store,
+    # y = y a + b, measured the store rate instead: 19 to 24 Gflop/s against 33 to 37 on one
+    # thread here.)
     @njit(cache=True, parallel=True)
-    def muladd(y, a, b, reps, nchunks):
+    def muladd(x, y, a, b, reps, nchunks):
         for k in prange(nchunks):
+            xx = x[k]
             yy = y[k]
             for _ in range(reps):
                 for i in range(yy.size):
-                    yy[i] = yy[i] * a + b
+                    v = xx[i]
+                    p = v * a + b
+                    q = v * b + a
+                    r = v * a - b
+                    s = v * b - a
+                    p = p * a + b
+                    q = q * b + a
+                    r = r * a - b
+                    s = s * b - a
+                    p = p * a + b
+                    q = q * b + a
+                    r = r * a - b
+                    s = s * b - a
+                    p = p * a + b
+                    q = q * b + a
+                    r = r * a - b
+                    s = s * b - a
+                    yy[i] = (p + q) + (r + s)
         return y[0, 0]
 
     # error_model="numpy" as the engine's loops (reference_engine.kernels._compile): numba's
@@ -241,10 +268,12 @@ def machine_bounds(footprint_bytes: float, threads: tuple = (1, 2),
     m = 2048
     for th in threads:
         numba.set_num_threads(min(th, numba.config.NUMBA_NUM_THREADS))
+        x = np.ones((th, m))
         y = np.ones((th, m))
-        reps = 20000
-        t = _best(muladd, y, 0.999999, 1e-7, reps, th)
-        out["flops_g_s"][f"{th} thread{'s' if th > 1 else ''}"] = 2.0 * th * m * reps / t / 1e9
+        reps = 5000
+        t = _best(muladd, x, y, 0.999999, 1e-7, reps, th)
+        out["flops_g_s"][f"{th} thread{'s' if th > 1 else ''}"] = \
+            MULADD_FLOPS_PER_ELEMENT * th * m * reps / t / 1e9
     x = np.linspace(1.0, 2.0, m)
     o = np.zeros(m)
     reps = 20000

@@ -2,7 +2,11 @@
 body counts; the bounds are counts over rates."""
 from __future__ import annotations
 
+import ast
+import inspect
 import math
+import re
+import textwrap
 
 import numpy as np
 import pytest
@@ -10,8 +14,8 @@ import pytest
 from harness.roofline import (DIVS_PER_BODY, DIVS_PER_CONTACT, FLOPS_PER_BODY, FLOPS_PER_CONTACT,
                               FLOPS_PER_SLOT, INDIRECT_ADDS_PER_CONTACT,
                               INDIRECT_LOADS_PER_CONTACT, INDIRECT_LOADS_PER_SLOT,
-                              INDIRECT_STORES_PER_CONTACT, SQRTS_PER_CONTACT, SQRTS_PER_SLOT,
-                              THREADED_INDIRECT, bounds_ns, engine_counts, format_roofline,
+                              INDIRECT_STORES_PER_CONTACT, MULADD_FLOPS_PER_ELEMENT,
+                              SQRTS_PER_CONTACT, SQRTS_PER_SLOT, THREADED_INDIRECT, bounds_ns, engine_counts, format_roofline,
                               machine_bounds)
 
 
@@ -113,3 +117,38 @@ def test_division_and_sqrt_kernels_use_the_engines_error_model():
     for fn in (sqrts, divs):
         assert fn.targetoptions.get("error_model") == "numpy"
     assert kernels.advance_exact.targetoptions.get("error_model") == "numpy"
+
+
+def test_arithmetic_rate_loop_has_the_flops_it_is_credited_with():
+    # the rate is MULADD_FLOPS_PER_ELEMENT x elements / time: the constant must be the adds,
+    # subtractions and multiplies written in the loop's body
+    from harness.roofline import _kernels
+
+    muladd = _kernels()[2]
+    tree = ast.parse(textwrap.dedent(inspect.getsource(muladd.py_func)))
+    inner = [f for f in ast.walk(tree) if isinstance(f, ast.For)
+             and not any(isinstance(g, ast.For) for b in f.body for g in ast.walk(b))]
+    assert len(inner) == 1
+    ops = [n for b in inner[0].body for n in ast.walk(b)
+           if isinstance(n, ast.BinOp) and isinstance(n.op, (ast.Add, ast.Sub, ast.Mult))]
+    assert len(ops) == MULADD_FLOPS_PER_ELEMENT
+
+
+def test_arithmetic_rate_loop_vectorises_without_fused_multiply_add():
+    # a scalar loop would measure a rate the engine's vectorised law beats, and a fused
+    # multiply-add one the exact flavour may not use (no contraction)
+    from numba import njit
+
+    from harness.roofline import _kernels
+
+    # compiled again, uncached: numba inspects no code loaded from its cache
+    measured = _kernels()[2]
+    muladd = njit(cache=False, **{k: v for k, v in measured.targetoptions.items()
+                                  if k not in ("cache", "nopython")})(measured.py_func)
+    muladd(np.ones((1, 64)), np.ones((1, 64)), 0.5, 0.25, 1, 1)
+    ir = "".join(muladd.inspect_llvm().values())
+    assert re.search(r"fmul[^\n]*<\d+ x double>", ir)
+    assert re.search(r"fadd[^\n]*<\d+ x double>", ir)
+    # contraction would be allowed by fast-math flags and done by the backend (vfmadd)
+    assert not re.search(r"fmul (fast|contract)", ir)
+    assert "vfmadd" not in "".join(muladd.inspect_asm().values())
