@@ -9,7 +9,10 @@ non-affine displacement tracked), after a warm-up; the median of ``repeats`` chu
   and threaded; memory per particle; first-call compile time (fresh cache, in a subprocess) and
   the cached start-up time;
 * YADE on the same packing and plan at one N: ns per particle-step inside ``O.run``/``O.step``
-  (its Python controller included, as in every run of the protocol), and the ratio;
+  (its Python controller included, as in every run of the protocol), and the ratio: YADE runs
+  and reference timings alternate (``yade_repeats`` pairs), each pair's ratio is taken within
+  the pair, and the median of those ratios is quoted with their range (on a shared 2-vCPU
+  machine one YADE run's time moved by up to 1.7x within an hour, docs/performance.md §5);
 * ``--variants``: the cost of each physics option the engine can switch off (friction with
   rotation, damping, the servo, non-affine tracking), on the same packing.
 
@@ -20,6 +23,7 @@ from __future__ import annotations
 
 import math
 import os
+import shutil
 import statistics
 import subprocess
 import sys
@@ -154,8 +158,11 @@ def time_yade(n: int, steps: int = 2000) -> dict:
                    phases=(PhasePlan("shear", steps, steps, 0.0, P0, RATE_MAX, 1.0, SHEAR_RATE, "servo"),),
                    contacts_every=1000000, skin=p.skin, verlet_dist=0.25 * D_MIN, lz=p.lz)
     t0 = time.perf_counter()
-    info = run_yade(loaded, plan, init, work / "run")
-    wall = time.perf_counter() - t0
+    try:
+        info = run_yade(loaded, plan, init, work / "run")
+        wall = time.perf_counter() - t0
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
     return {"engine": "yade", "n": n, "threads": 1, "mode": "servo", "steps": steps,
             "ns_per_particle_step": info.ns_per_particle_step, "wall_time_s": wall,
             "engine_version": info.engine_version}
@@ -186,8 +193,32 @@ VARIANTS = [
 ]
 
 
+def paired_ratios(time_slow, time_fast, repeats: int, on_pair=None) -> tuple[list, list, list]:
+    """``repeats`` pairs of timings, ``time_slow()`` then ``time_fast()`` (each returning a row
+    with ``ns_per_particle_step``), alternating, so that each pair shares the machine's load of
+    its moment. ``on_pair(slow_row, fast_row, ratio)`` is called after each pair. Returns (slow
+    rows, fast rows, each pair's ratio slow / fast)."""
+    if repeats < 1:
+        raise ValueError(f"repeats must be >= 1, not {repeats}")
+    slow, fast, ratios = [], [], []
+    for _ in range(repeats):
+        slow.append(time_slow())
+        fast.append(time_fast())
+        ratios.append(slow[-1]["ns_per_particle_step"] / fast[-1]["ns_per_particle_step"])
+        if on_pair is not None:
+            on_pair(slow[-1], fast[-1], ratios[-1])
+    return slow, fast, ratios
+
+
+def _median_row(rows: list) -> dict:
+    """The first row with the median ``ns_per_particle_step`` of ``rows`` and their count."""
+    return dict(rows[0], ns_per_particle_step=statistics.median(r["ns_per_particle_step"] for r in rows),
+                runs=len(rows))
+
+
 def run_bench(sizes=(1000, 4000, 16000, 64000), threads=(1, 2), steps: Optional[int] = None,
-              yade: bool = True, variants: bool = False, yade_n: int = 4000, log=print) -> dict:
+              yade: bool = True, variants: bool = False, yade_n: int = 4000,
+              yade_repeats: int = 3, log=print) -> dict:
     rows = []
     for n in sizes:
         k = steps or max(200, int(4e6 / n))
@@ -204,13 +235,22 @@ def run_bench(sizes=(1000, 4000, 16000, 64000), threads=(1, 2), steps: Optional[
     result = {"schema": BENCH_SCHEMA, "rows": rows, "machine": machine()}
     if yade:
         k = steps or max(200, int(4e6 / yade_n))
-        y = time_yade(yade_n, steps=k)
-        ref = time_reference(yade_n, steps=k)
-        y["ratio_to_reference"] = y["ns_per_particle_step"] / ref["ns_per_particle_step"]
+
+        def pair_line(y_row, ref_row, ratio):
+            log(f"YADE      N={yade_n:6d} exact threads=1: {y_row['ns_per_particle_step']:7.1f} "
+                f"ns/particle-step (reference {ref_row['ns_per_particle_step']:.1f}: ratio "
+                f"{ratio:.1f})")
+
+        ys, refs, ratios = paired_ratios(lambda: time_yade(yade_n, steps=k),
+                                         lambda: time_reference(yade_n, steps=k), yade_repeats,
+                                         on_pair=pair_line)
+        y = _median_row(ys)
+        y["ratio_to_reference"] = statistics.median(ratios)
+        y["ratio_min"], y["ratio_max"] = min(ratios), max(ratios)
         result["yade"] = y
-        result["reference_same_run"] = ref
-        log(f"YADE      N={yade_n:6d} exact threads=1: {y['ns_per_particle_step']:7.1f} ns/particle-step "
-            f"(reference {ref['ns_per_particle_step']:.1f}: ratio {y['ratio_to_reference']:.1f})")
+        result["reference_same_run"] = _median_row(refs)
+        log(f"YADE ratio to the reference: median {y['ratio_to_reference']:.1f} of {len(ratios)} "
+            f"pairs (range {min(ratios):.1f} to {max(ratios):.1f})")
     if variants:
         n = 4000 if 4000 in sizes else sizes[0]
         base = None
@@ -253,7 +293,12 @@ def bench_cli(args) -> int:
 
     sizes = tuple(args.sizes) if args.sizes else (1000, 4000, 16000, 64000)
     threads = tuple(args.threads) if args.threads else (1, 2)
-    result = run_bench(sizes, threads, args.steps, yade=not args.no_yade, variants=args.variants)
+    if args.yade_repeats < 1:
+        print(f"harness bench: --yade-repeats must be >= 1, not {args.yade_repeats}",
+              file=sys.stderr)
+        return 2
+    result = run_bench(sizes, threads, args.steps, yade=not args.no_yade, variants=args.variants,
+                       yade_repeats=args.yade_repeats)
     print(format_rows(result))
     if getattr(args, "roofline", False):
         from harness.roofline import format_roofline, roofline

@@ -268,6 +268,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--steps", type=int, default=None)
     p.add_argument("--threads", type=int, nargs="+", default=None)
     p.add_argument("--no-yade", action="store_true")
+    p.add_argument("--yade-repeats", type=int, default=3, metavar="K",
+                   help="YADE runs, each paired with a reference timing just after it; the "
+                        "ratio quoted is the median of the pairs' ratios (default 3)")
     p.add_argument("--variants", action="store_true", help="also time the physics variants")
     p.add_argument("--roofline", action="store_true",
                    help="also count flops and bytes per particle-step and measure this machine's "

@@ -278,6 +278,11 @@ class BenchRow(_Loose):
     steps: Optional[int] = None
     ns_per_particle_step: Num = Field(None, description="median over the timed chunks [ns]")
     ratio_to_reference: Num = None
+    runs: Optional[int] = Field(None, description="YADE row and the reference timed beside it: "
+                                "paired runs; ns_per_particle_step is their median")
+    ratio_min: Num = Field(None, description="YADE row: the smallest of the pairs' ratios "
+                           "(ratio_to_reference is their median)")
+    ratio_max: Num = Field(None, description="YADE row: the largest of the pairs' ratios")
     relative_to_full: Num = None
     label: Optional[str] = None
 

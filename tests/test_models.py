@@ -226,8 +226,14 @@ def test_bench_json_of_harness_bench_validates(tmp_path):
                         "mode": "servo", "frictional": True, "damping": 0.0, "track_nonaffine": True,
                         "steps": 200, "ns_per_particle_step": 90.0, "spread": 0.01,
                         "contacts_per_particle": 2.1, "memory_bytes_per_particle": 900.0}],
-              "startup": {"cold_compile_s": 30.0, "cached_start_s": 2.0}}
+              "startup": {"cold_compile_s": 30.0, "cached_start_s": 2.0},
+              "yade": {"engine": "yade", "n": 1000, "threads": 1, "steps": 200,
+                       "ns_per_particle_step": 900.0, "runs": 3, "ratio_to_reference": 10.0,
+                       "ratio_min": 9.0, "ratio_max": 12.0}}
     assert checked(result, "bench", tmp_path / "bench.json") is result
+    result["yade"]["runs"] = "three"
+    with pytest.raises(ResultFileError, match=r"yade\.runs"):
+        checked(result, "bench", tmp_path / "bench.json")
 
 
 # -------------------------------------------------------------------------------------- CLI
