@@ -52,7 +52,14 @@ def test_local_pool_and_dask_agree_and_reruns_are_cache_hits(sweep_file, tmp_pat
                            log=lambda *a: None)
     assert _values(remote) == _values(local)  # bitwise: the serial engine is deterministic
     rec = {(r["observable"], r["tolerance"]): r for r in local["analysis"]["recommendations"]}
-    assert rec[("solid_fraction", 1.0)]["cheapest"]["settings"]["protocol.shear.strain"] == 0.03
+    # the cost is particle-steps x the ns per particle-step each run measured, so which of two
+    # tiny runs is cheaper follows the machine's load; both keep the solid fraction within 1.0,
+    # so the cheapest is the one whose recorded cost is lower; the reference is the longer run
+    groups = {g["settings"]["protocol.shear.strain"]: g for g in local["analysis"]["groups"]}
+    cost = local["analysis"]["cost_measure"]
+    assert groups[0.03]["particle_steps"] < groups[0.06]["particle_steps"]
+    assert rec[("solid_fraction", 1.0)]["cheapest"]["settings"]["protocol.shear.strain"] == \
+        min(groups, key=lambda strain: groups[strain][cost])
     assert local["analysis"]["reference_point"]["settings"]["protocol.shear.strain"] == 0.06
     saved = json.loads((tmp_path / "local" / "sweeps" / "tiny" / "sweep.json").read_text())
     assert saved["schema"] == "harness.sweep/2"
