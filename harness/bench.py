@@ -12,7 +12,7 @@ non-affine displacement tracked), after a warm-up; the median of ``repeats`` chu
   (its Python controller included, as in every run of the protocol), and the ratio: YADE runs
   and reference timings alternate (``yade_repeats`` pairs), each pair's ratio is taken within
   the pair, and the median of those ratios is quoted with their range (on a shared 2-vCPU
-  machine one YADE run's time moved by up to 1.7x within an hour, docs/performance.md §5);
+  machine one YADE run's time moved by up to 2.1x within an hour, docs/performance.md §5);
 * ``--variants``: the cost of each physics option the engine can switch off (friction with
   rotation, damping, the servo, non-affine tracking), on the same packing.
 
@@ -212,8 +212,8 @@ def paired_ratios(time_slow, time_fast, repeats: int, on_pair=None) -> tuple[lis
 
 def _median_row(rows: list) -> dict:
     """The first row with the median ``ns_per_particle_step`` of ``rows`` and their count."""
-    return dict(rows[0], ns_per_particle_step=statistics.median(r["ns_per_particle_step"] for r in rows),
-                runs=len(rows))
+    median = statistics.median(r["ns_per_particle_step"] for r in rows)
+    return dict(rows[0], ns_per_particle_step=median, runs=len(rows))
 
 
 def run_bench(sizes=(1000, 4000, 16000, 64000), threads=(1, 2), steps: Optional[int] = None,

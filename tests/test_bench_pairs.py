@@ -43,3 +43,10 @@ def test_cli_rejects_no_pairs(capsys):
     assert main(["bench", "--sizes", "200", "--yade-repeats", "0"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--yade-repeats must be >= 1" in err[0]
+
+
+def test_a_paired_row_quotes_the_median_of_its_runs():
+    from harness.bench import _median_row
+
+    rows = [{"engine": "yade", "ns_per_particle_step": v} for v in (900.0, 500.0, 600.0)]
+    assert _median_row(rows) == {"engine": "yade", "ns_per_particle_step": 600.0, "runs": 3}

@@ -15,8 +15,8 @@ from harness.roofline import (DIVS_PER_BODY, DIVS_PER_CONTACT, FLOPS_PER_BODY, F
                               FLOPS_PER_SLOT, INDIRECT_ADDS_PER_CONTACT,
                               INDIRECT_LOADS_PER_CONTACT, INDIRECT_LOADS_PER_SLOT,
                               INDIRECT_STORES_PER_CONTACT, MULADD_FLOPS_PER_ELEMENT,
-                              SQRTS_PER_CONTACT, SQRTS_PER_SLOT, THREADED_INDIRECT, bounds_ns, engine_counts, format_roofline,
-                              machine_bounds)
+                              SQRTS_PER_CONTACT, SQRTS_PER_SLOT, THREADED_INDIRECT, bounds_ns,
+                              engine_counts, format_roofline, machine_bounds)
 
 
 @pytest.fixture(scope="module")
