@@ -2,6 +2,7 @@
 
     .venv/bin/python benchmarks/bench_engine_kernels.py [--n 1000 4000 16000 64000]
         [--save-ref DIR | --check DIR] [--time] [--baseline DIR] [--repeats 5]
+        [--thread-policy adaptive|fixed]
 
 Packings (``reference_engine.prepare.loose_packing`` + ``compact``: diameters uniform in [1, 3],
 isotropic servo to P0 = 10, solid fraction ~0.80) are made once and kept in
@@ -23,6 +24,11 @@ chunks of ``--work`` particle-steps each, the flavours interleaved so that the l
 machine hits them alike; the median is reported. ``--baseline DIR`` also times a copy of the
 engine found in ``DIR/reference_engine_base`` (the package renamed) in the same process and
 interleaved with the current one, so before/after ratios are side by side.
+
+The two-thread flavours run with the engine's default policy (``adaptive``: each chunk on the
+serial or the threaded loop, whichever measured faster; the same bits). ``--thread-policy
+fixed`` always runs them threaded: to time the threaded loop itself, and to check its bits over
+every step.
 """
 from __future__ import annotations
 
@@ -77,9 +83,16 @@ def packing(eng, n: int):
     return eng.state.load_initial_state(path)
 
 
+#: thread_policy of the two-thread flavours (--thread-policy; engines before the policy ignore it)
+THREAD_POLICY = "adaptive"
+
+
 def with_flavour(params, flavour: str):
     variant, threads = FLAVOURS[flavour]
-    return type(params)(**{**params.__dict__, "variant": variant, "threads": threads})
+    kw = {**params.__dict__, "variant": variant, "threads": threads}
+    if "thread_policy" in kw:
+        kw["thread_policy"] = THREAD_POLICY
+    return type(params)(**kw)
 
 
 def protocol(eng, st, flavour: str):
@@ -212,7 +225,11 @@ def main(argv=None) -> int:
     ap.add_argument("--baseline", type=Path, help="folder holding reference_engine_base (old copy)")
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--work", type=float, default=8e6, help="particle-steps per timed chunk")
+    ap.add_argument("--thread-policy", choices=("adaptive", "fixed"), default="adaptive",
+                    help="the two-thread flavours' policy: 'fixed' always runs them threaded")
     args = ap.parse_args(argv)
+    global THREAD_POLICY
+    THREAD_POLICY = args.thread_policy
 
     eng = load_engine("reference_engine")
     ok = True

@@ -52,7 +52,9 @@ def newton_update(n, pos, vel, omega, force, torque, mass, inertia, lp00, lp01, 
     first sums the slot forces of :func:`reference_engine.contact.pair_forces` in ascending slot
     order: its slots as j, then its row (:func:`reference_engine.partition.build_incidence`);
     each thread gathers its chunk of bodies in a loop of its own and then updates them (one
-    loop over gather and update measured 2x slower: it does not vectorise).
+    loop over gather and update measured 2x slower: it does not vectorise), through views of
+    its chunk indexed from 0 (a loop from the chunk's first body does not vectorise either: the
+    threaded update took 2x the serial one's time on one thread).
     The flags are compile-time (``literally``): with run-time flags the loop measured 2x slower.
     ``rotating``: the torques are gathered and integrated (frictional discs with rotation on).
     """
@@ -89,15 +91,26 @@ def newton_update(n, pos, vel, omega, force, torque, mass, inertia, lp00, lp01, 
                 force[2 * k] = fx
                 force[2 * k + 1] = fy
                 torque[k] = t
-        for k in range(lo, hi):
-            fx = force[2 * k]
-            fy = force[2 * k + 1]
-            t = torque[k]
-            x = pos[2 * k]
-            y = pos[2 * k + 1]
-            vx = vel[2 * k]
-            vy = vel[2 * k + 1]
-            m = mass[k]
+        # the chunk's bodies as views from 0 (see the docstring)
+        cforce = force[2 * lo:2 * hi]
+        ctorque = torque[lo:hi]
+        cpos = pos[2 * lo:2 * hi]
+        cvel = vel[2 * lo:2 * hi]
+        comega = omega[lo:hi]
+        cmass = mass[lo:hi]
+        cinertia = inertia[lo:hi]
+        cnonaffine = nonaffine[2 * lo:2 * hi]
+        cvfluct = vfluct[2 * lo:2 * hi]
+        cxref = xref[2 * lo:2 * hi]
+        for k in range(hi - lo):
+            fx = cforce[2 * k]
+            fy = cforce[2 * k + 1]
+            t = ctorque[k]
+            x = cpos[2 * k]
+            y = cpos[2 * k + 1]
+            vx = cvel[2 * k]
+            vy = cvel[2 * k + 1]
+            m = cmass[k]
             ax = fx / m
             ay = fy / m
             if damped:
@@ -109,9 +122,9 @@ def newton_update(n, pos, vel, omega, force, torque, mass, inertia, lp00, lp01, 
             ay = ay + (lp10 * vx + lp11 * vy)
             vx = vx + dt * ax
             vy = vy + dt * ay
-            w = omega[k]
+            w = comega[k]
             if rotating:
-                al = t / inertia[k]
+                al = t / cinertia[k]
                 if damped:
                     al = al * (1.0 - lam * sgn(al * (w + half * al)))
                 w = w + dt * al
@@ -119,22 +132,22 @@ def newton_update(n, pos, vel, omega, force, torque, mass, inertia, lp00, lp01, 
             vy = vy + ((l10 - lp10) * x + (l11 - lp11) * y)
             px = x + vx * dt
             py = y + vy * dt
-            vel[2 * k] = vx
-            vel[2 * k + 1] = vy
-            pos[2 * k] = px
-            pos[2 * k + 1] = py
-            omega[k] = w + d_omega
+            cvel[2 * k] = vx
+            cvel[2 * k + 1] = vy
+            cpos[2 * k] = px
+            cpos[2 * k + 1] = py
+            comega[k] = w + d_omega
             if track_nonaffine:
                 fx = vx - (l00 * x + l01 * y)
                 fy = vy - (l10 * x + l11 * y)
-                vfluct[2 * k] = fx
-                vfluct[2 * k + 1] = fy
-                nonaffine[2 * k] += dt * fx
-                nonaffine[2 * k + 1] += dt * fy
+                cvfluct[2 * k] = fx
+                cvfluct[2 * k + 1] = fy
+                cnonaffine[2 * k] += dt * fx
+                cnonaffine[2 * k + 1] += dt * fy
             # Finite-ness test without a float reduction (so the loop vectorises).
             nbad += 0 if (abs(vx) < 1e300 and abs(vy) < 1e300 and abs(w) < 1e300) else 1
             # partition.count_beyond's test of the new position, same expression
-            ex = px - (a00 * xref[2 * k] + a01 * xref[2 * k + 1])
-            ey = py - (a10 * xref[2 * k] + a11 * xref[2 * k + 1])
+            ex = px - (a00 * cxref[2 * k] + a01 * cxref[2 * k + 1])
+            ey = py - (a10 * cxref[2 * k] + a11 * cxref[2 * k + 1])
             nfar += 1 if ex * ex + ey * ey >= thr2 else 0
     return nbad, nfar

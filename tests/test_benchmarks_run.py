@@ -50,3 +50,19 @@ def test_bench_pair_passes_law_parts_still_match_the_law():
     assert copy(m, *args, *out_a, 0.5, True) == contact.CONTACT_LAW(m, *args, *out_b, 0.5, True)
     for a, b in zip(out_a, out_b):
         assert np.array_equal(a, b)
+
+
+def test_bench_engine_kernels_checks_the_threaded_loop_at_every_step(tmp_path, capsys):
+    # --thread-policy fixed runs the two-thread flavour threaded at every step: its bits must
+    # be the serial flavour's, and a saved reference must be met again
+    import bench_engine_kernels
+
+    args = ["--n", "300", "--flavours", "exact1", "exact2", "--thread-policy", "fixed"]
+    try:
+        assert bench_engine_kernels.main(args + ["--save-ref", str(tmp_path)]) == 0
+        assert bench_engine_kernels.THREAD_POLICY == "fixed"
+        assert bench_engine_kernels.main(args + ["--check", str(tmp_path)]) == 0
+    finally:
+        bench_engine_kernels.THREAD_POLICY = "adaptive"
+    out = capsys.readouterr().out
+    assert "exact1 == exact2 bitwise: PASS" in out and "bitwise check: PASS" in out
